@@ -1,0 +1,1 @@
+//! esph: placeholder, replaced by the foundation commit.
