@@ -14,7 +14,11 @@
 //!   `a(k)`, and pair rules.
 //! - [`quadrature`]: adaptive Gauss–Kronrod and ball integration (the normalisation oracle).
 
+pub mod cli;
 pub mod kernel;
 pub mod math;
 pub mod quadrature;
+pub mod report;
 pub mod smoothing;
+pub mod studies;
+pub mod study;

@@ -1,0 +1,37 @@
+//! `DIR/index.md`: every registered study, its question, its checks summary (read back from
+//! the `checks.csv` on disk, so the index also covers studies run earlier) and a link.
+//!
+//! Entry point: [`write_index`].
+
+use super::csv_out::read_checks;
+use std::fmt::Write;
+use std::path::Path;
+
+/// Writes `dir/index.md` (through a temporary file and a rename) for `(id, question)` pairs.
+pub fn write_index(dir: &Path, studies: &[(&str, &str)]) -> Result<(), String> {
+    let mut md = String::from(
+        "# esph study reports\n\n| study | question | checks | report |\n| --- | --- | --- | --- |\n",
+    );
+    for (id, question) in studies {
+        let checks = dir.join(id).join("checks.csv");
+        let (status, link) = if checks.exists() {
+            let (pass, fail) = read_checks(&checks)?;
+            let s = if fail == 0 {
+                format!("{pass}/{} pass", pass + fail)
+            } else {
+                format!("**{fail} fail**, {pass}/{} pass", pass + fail)
+            };
+            (s, format!("[report]({id}/report.md)"))
+        } else {
+            ("not run".into(), "—".into())
+        };
+        let _ = writeln!(
+            md,
+            "| `{id}` | {} | {status} | {link} |",
+            question.replace('|', "\\|")
+        );
+    }
+    let tmp = dir.join(format!(".index.md.tmp-{}", std::process::id()));
+    std::fs::write(&tmp, md).map_err(|e| format!("{}: {e}", tmp.display()))?;
+    std::fs::rename(&tmp, dir.join("index.md")).map_err(|e| format!("index.md: {e}"))
+}

@@ -1,0 +1,135 @@
+//! Study reports: the stable files other tools and CI read.
+//!
+//! For each study, `DIR/<id>/` holds `report.md` (question, set-up, methods, checks with
+//! verdicts and references, results, figures, provenance, resolved parameters),
+//! `metrics.csv` (`case,metric,value`), `checks.csv`
+//! (`check,case,value,rule,target,verdict,reference`), `series_<name>.csv` (`case,<columns
+//! with units>`) and `fig_<name>.svg` / `.png`; `DIR/index.md` lists every study with its
+//! checks summary. The formats are described for users in `reports/README.md`.
+//!
+//! Entry points: [`write_study`] (all files of one study into a directory), [`index::write_index`],
+//! [`plot::Figure`], [`Provenance`], [`fmt_num`].
+
+pub mod csv_out;
+pub mod index;
+pub mod markdown;
+pub mod plot;
+
+use crate::study::check::CheckRow;
+use crate::study::spec::ResolvedSpec;
+use crate::study::{Case, CaseOutput, Metric, Series, Summary};
+use std::path::Path;
+
+/// Where and how a report was produced.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Provenance {
+    /// `git rev-parse HEAD` (with `-dirty` when the work tree differs), or `unknown`.
+    pub git_revision: String,
+    /// UTC date and time, ISO 8601.
+    pub date_utc: String,
+    /// Rayon threads used.
+    pub threads: usize,
+    /// Wall time of the whole study, seconds.
+    pub wall_s: f64,
+    /// Crate version.
+    pub version: String,
+}
+
+/// Everything a report is written from.
+pub struct StudyReport<'a> {
+    /// Resolved spec (profile, hash, overrides).
+    pub spec: &'a ResolvedSpec,
+    /// Cases in order.
+    pub cases: &'a [Case],
+    /// Outputs in case order.
+    pub outputs: &'a [CaseOutput],
+    /// The study's summary.
+    pub summary: &'a Summary,
+    /// Every metric (case metrics including `wall_s`, then derived metrics).
+    pub metrics: &'a [Metric],
+    /// Evaluated checks.
+    pub checks: &'a [CheckRow],
+    /// Provenance.
+    pub provenance: &'a Provenance,
+}
+
+/// A number in shortest round-trip form, in exponent notation when very small or large.
+pub fn fmt_num(v: f64) -> String {
+    let a = v.abs();
+    if v == 0.0 || !v.is_finite() || (1e-4..1e15).contains(&a) {
+        format!("{v}")
+    } else {
+        format!("{v:e}")
+    }
+}
+
+/// Merges series of the same name (case outputs in order, then the summary's, then each
+/// figure's data) into one table each.
+pub fn merged_series(outputs: &[CaseOutput], summary: &Summary) -> Result<Vec<Series>, String> {
+    let mut merged: Vec<Series> = Vec::new();
+    let figure_series: Vec<Series> = summary.figures.iter().map(|f| f.series()).collect();
+    let all = outputs
+        .iter()
+        .flat_map(|o| o.series.iter())
+        .chain(summary.series.iter())
+        .chain(figure_series.iter());
+    for s in all {
+        if s.name.is_empty()
+            || !s
+                .name
+                .chars()
+                .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
+        {
+            return Err(format!("series name `{}` must be [A-Za-z0-9_-]+", s.name));
+        }
+        if let Some((case, row)) = s.rows.iter().find(|(_, r)| r.len() != s.columns.len()) {
+            return Err(format!(
+                "series `{}`: row for case `{case}` has {} values for {} columns",
+                s.name,
+                row.len(),
+                s.columns.len()
+            ));
+        }
+        match merged.iter_mut().find(|m| m.name == s.name) {
+            Some(m) if m.columns == s.columns => m.rows.extend(s.rows.iter().cloned()),
+            Some(m) => {
+                return Err(format!(
+                    "series `{}` has columns {:?} and {:?} (a figure and a series may not share a name)",
+                    s.name, m.columns, s.columns
+                ));
+            }
+            None => merged.push(s.clone()),
+        }
+    }
+    Ok(merged)
+}
+
+/// Writes every file of one study report into `dir` (which must exist and be empty).
+pub fn write_study(dir: &Path, r: &StudyReport<'_>) -> Result<(), String> {
+    csv_out::write_metrics(&dir.join("metrics.csv"), r.metrics)?;
+    csv_out::write_checks(&dir.join("checks.csv"), r.checks)?;
+    for s in merged_series(r.outputs, r.summary)? {
+        csv_out::write_series(&dir.join(format!("series_{}.csv", s.name)), &s)?;
+    }
+    for f in &r.summary.figures {
+        f.render_svg(&dir.join(format!("fig_{}.svg", f.name)))?;
+        f.render_png(&dir.join(format!("fig_{}.png", f.name)))?;
+    }
+    let md = markdown::report(r);
+    std::fs::write(dir.join("report.md"), md).map_err(|e| format!("report.md: {e}"))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn numbers_round_trip() {
+        for v in [0.0, 1.5, 1e-12, -3.25e-7, 123456.0, 2e20, 0.1] {
+            assert_eq!(fmt_num(v).parse::<f64>().unwrap(), v);
+        }
+        assert_eq!(fmt_num(1e-12), "1e-12");
+        assert_eq!(fmt_num(0.25), "0.25");
+        assert_eq!(fmt_num(f64::NAN), "NaN");
+    }
+}

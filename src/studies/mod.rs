@@ -1,0 +1,23 @@
+//! The study registry: one line per study, joined to `studies/<id>.toml` by id.
+//!
+//! To add a study: write `studies/<id>.toml`, write `src/studies/<id_with_underscores>.rs`
+//! with a type implementing [`Study`](crate::study::Study), and add it to [`REGISTRY`]. The
+//! test `tests/studies.rs` checks that every TOML has a study and every study a TOML, and runs
+//! every study's `quick` profile.
+//!
+//! Entry points: [`registry`], [`find`].
+
+use crate::study::Study;
+
+/// Every study, in the order `esph list` and `esph run all` use.
+pub static REGISTRY: &[&dyn Study] = &[];
+
+/// Every registered study.
+pub fn registry() -> &'static [&'static dyn Study] {
+    REGISTRY
+}
+
+/// The study with this id.
+pub fn find(id: &str) -> Option<&'static dyn Study> {
+    REGISTRY.iter().copied().find(|s| s.id() == id)
+}

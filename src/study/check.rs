@@ -1,0 +1,415 @@
+//! Checks: the tolerances a study is judged by, declared in its TOML and evaluated by the
+//! runner from metrics (case metrics and the summary's derived metrics alike).
+//!
+//! A check selects metrics by name (`*` wildcards) and by case (`key=glob` conditions on the
+//! case label, `;`-separated, all of which must hold), optionally aggregates them, and applies
+//! a rule. A check that selects nothing **fails** with a message saying so: a check must be
+//! able to fail, and a typo in a selector must not pass silently. NaN fails every rule.
+//!
+//! Entry points: [`CheckSpec`], [`evaluate`], [`CheckRow`].
+
+use super::Metric;
+use serde::{Deserialize, Serialize};
+use std::fmt;
+
+/// The comparison a check applies.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Rule {
+    /// `value ≤ target`
+    #[serde(rename = "<=")]
+    Le,
+    /// `value ≥ target`
+    #[serde(rename = ">=")]
+    Ge,
+    /// `|value| ≤ target`
+    #[serde(rename = "abs<=")]
+    AbsLe,
+    /// `|value − target| ≤ tolerance`
+    #[serde(rename = "within")]
+    Within,
+    /// `|value − target| ≤ tolerance·|target|`
+    #[serde(rename = "rel_within")]
+    RelWithin,
+}
+
+impl Rule {
+    fn needs_tolerance(self) -> bool {
+        matches!(self, Rule::Within | Rule::RelWithin)
+    }
+}
+
+/// How the selected values are combined before the rule applies.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Aggregate {
+    /// The rule applies to every selected value (one row each).
+    #[default]
+    Each,
+    /// Largest value.
+    Max,
+    /// Smallest value.
+    Min,
+    /// Largest |value|.
+    MaxAbs,
+    /// Arithmetic mean.
+    Mean,
+}
+
+/// One `[[checks]]` entry.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CheckSpec {
+    /// Check name (the `check` column).
+    pub name: String,
+    /// Metric name pattern.
+    pub metric: String,
+    /// Case selector: `key=glob;key=glob`; empty or `*` selects every case.
+    #[serde(default)]
+    pub cases: String,
+    /// How values are combined.
+    #[serde(default)]
+    pub aggregate: Aggregate,
+    /// The comparison.
+    pub rule: Rule,
+    /// The target value.
+    pub target: f64,
+    /// Tolerance for `within` / `rel_within`.
+    #[serde(default)]
+    pub tolerance: Option<f64>,
+    /// Why this tolerance: the justification, printed in the report.
+    pub why: String,
+    /// A `[[references]]` id, or `analytic: …`.
+    pub reference: String,
+}
+
+impl CheckSpec {
+    /// Consistency of the spec itself (rule and tolerance, non-empty justification).
+    pub fn validate(&self) -> Result<(), String> {
+        match (self.rule.needs_tolerance(), self.tolerance) {
+            (true, None) => return Err(format!("rule `{}` needs a `tolerance`", self.rule)),
+            (false, Some(_)) => {
+                return Err(format!(
+                    "rule `{}` takes no `tolerance` (use `target`)",
+                    self.rule
+                ));
+            }
+            (true, Some(t)) if t.is_nan() || t < 0.0 => {
+                return Err(format!("tolerance {t} must be ≥ 0"));
+            }
+            _ => {}
+        }
+        if !self.target.is_finite() {
+            return Err("target must be finite".into());
+        }
+        if self.why.trim().is_empty() {
+            return Err("`why` must say why this tolerance".into());
+        }
+        Ok(())
+    }
+
+    /// The rule as written in `checks.csv` (`within ±0.2`).
+    pub fn rule_text(&self) -> String {
+        match self.tolerance {
+            Some(t) if self.rule == Rule::RelWithin => format!("rel_within ±{t}"),
+            Some(t) => format!("within ±{t}"),
+            None => self.rule.to_string(),
+        }
+    }
+
+    fn passes(&self, v: f64) -> bool {
+        let tol = self.tolerance.unwrap_or(0.0);
+        let t = self.target;
+        !v.is_nan()
+            && match self.rule {
+                Rule::Le => v <= t,
+                Rule::Ge => v >= t,
+                Rule::AbsLe => v.abs() <= t,
+                Rule::Within => (v - t).abs() <= tol,
+                Rule::RelWithin => (v - t).abs() <= tol * t.abs(),
+            }
+    }
+}
+
+impl fmt::Display for Rule {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            Rule::Le => "<=",
+            Rule::Ge => ">=",
+            Rule::AbsLe => "abs<=",
+            Rule::Within => "within",
+            Rule::RelWithin => "rel_within",
+        })
+    }
+}
+
+/// One row of `checks.csv`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CheckRow {
+    /// Check name; `name[metric]` when the metric pattern has a wildcard and the
+    /// aggregate is `each`.
+    pub check: String,
+    /// Case label (for `each`), else the aggregate and the selector (`max(metric@cases) of n`).
+    pub case: String,
+    /// The value compared (NaN when nothing was selected).
+    pub value: f64,
+    /// Rule text.
+    pub rule: String,
+    /// Target.
+    pub target: f64,
+    /// `true` = pass.
+    pub pass: bool,
+    /// Reference id or `analytic: …`.
+    pub reference: String,
+    /// Set when the row failed for a reason other than the value (no match).
+    pub note: Option<String>,
+}
+
+/// `*` glob match (no other metacharacters).
+pub fn glob(pattern: &str, s: &str) -> bool {
+    let parts: Vec<&str> = pattern.split('*').collect();
+    if parts.len() == 1 {
+        return pattern == s;
+    }
+    let (first, last) = (parts[0], parts[parts.len() - 1]);
+    if !s.starts_with(first) || s.len() < first.len() + last.len() || !s.ends_with(last) {
+        return false;
+    }
+    let mut rest = &s[first.len()..s.len() - last.len()];
+    for mid in &parts[1..parts.len() - 1] {
+        match rest.find(mid) {
+            Some(i) => rest = &rest[i + mid.len()..],
+            None => return false,
+        }
+    }
+    true
+}
+
+/// Whether a case label satisfies a selector (`key=glob;…`, empty or `*` = all).
+pub fn case_matches(selector: &str, label: &str) -> bool {
+    let sel = selector.trim();
+    if sel.is_empty() || sel == "*" {
+        return true;
+    }
+    let pairs: Vec<(&str, &str)> = label
+        .split(';')
+        .filter_map(|kv| kv.split_once('='))
+        .collect();
+    sel.split(';')
+        .all(|cond| match cond.trim().split_once('=') {
+            Some((k, pat)) => pairs
+                .iter()
+                .any(|(lk, lv)| *lk == k.trim() && glob(pat.trim(), lv)),
+            None => false,
+        })
+}
+
+/// Evaluates every check against every metric.
+pub fn evaluate(checks: &[CheckSpec], metrics: &[Metric]) -> Vec<CheckRow> {
+    let mut rows = Vec::new();
+    for c in checks {
+        let selected: Vec<&Metric> = metrics
+            .iter()
+            .filter(|m| glob(&c.metric, &m.name) && case_matches(&c.cases, &m.case))
+            .collect();
+        let selector = if c.cases.trim().is_empty() {
+            format!("{}@*", c.metric)
+        } else {
+            format!("{}@{}", c.metric, c.cases)
+        };
+        let row = |check: String, case: String, value: f64, note: Option<String>| CheckRow {
+            check,
+            case,
+            value,
+            rule: c.rule_text(),
+            target: c.target,
+            pass: note.is_none() && c.passes(value),
+            reference: c.reference.clone(),
+            note,
+        };
+        if selected.is_empty() {
+            rows.push(row(
+                c.name.clone(),
+                selector,
+                f64::NAN,
+                Some(format!(
+                    "no metric matches `{}` in cases `{}`",
+                    c.metric, c.cases
+                )),
+            ));
+            continue;
+        }
+        let values = selected.iter().map(|m| m.value);
+        let agg = match c.aggregate {
+            Aggregate::Each => {
+                for m in &selected {
+                    let name = if c.metric.contains('*') {
+                        format!("{}[{}]", c.name, m.name)
+                    } else {
+                        c.name.clone()
+                    };
+                    rows.push(row(name, m.case.clone(), m.value, None));
+                }
+                continue;
+            }
+            Aggregate::Max => fold_nan(values, f64::max),
+            Aggregate::Min => fold_nan(values, f64::min),
+            Aggregate::MaxAbs => fold_nan(values.map(f64::abs), f64::max),
+            Aggregate::Mean => {
+                let n = selected.len() as f64;
+                selected.iter().map(|m| m.value).sum::<f64>() / n
+            }
+        };
+        rows.push(row(
+            c.name.clone(),
+            format!(
+                "{}({selector}) of {}",
+                agg_name(c.aggregate),
+                selected.len()
+            ),
+            agg,
+            None,
+        ));
+    }
+    rows
+}
+
+fn agg_name(a: Aggregate) -> &'static str {
+    match a {
+        Aggregate::Each => "each",
+        Aggregate::Max => "max",
+        Aggregate::Min => "min",
+        Aggregate::MaxAbs => "max_abs",
+        Aggregate::Mean => "mean",
+    }
+}
+
+/// A fold that propagates NaN (f64::max would drop it).
+fn fold_nan(values: impl Iterator<Item = f64>, f: fn(f64, f64) -> f64) -> f64 {
+    values
+        .fold(None, |acc: Option<f64>, v| {
+            Some(match acc {
+                _ if v.is_nan() => f64::NAN,
+                Some(a) if a.is_nan() => a,
+                Some(a) => f(a, v),
+                None => v,
+            })
+        })
+        .unwrap_or(f64::NAN)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn m(case: &str, name: &str, value: f64) -> Metric {
+        Metric {
+            case: case.into(),
+            name: name.into(),
+            value,
+        }
+    }
+
+    fn check(toml_src: &str) -> CheckSpec {
+        let c: CheckSpec = toml::from_str(toml_src).unwrap();
+        c.validate().unwrap();
+        c
+    }
+
+    #[test]
+    fn globs_and_selectors() {
+        assert!(glob("l2.*.linear", "l2.corrected.linear"));
+        assert!(!glob("l2.*.linear", "l2.corrected.quadratic"));
+        assert!(glob("*", "x"));
+        assert!(glob("a*", "a"));
+        assert!(!glob("ab*ba", "aba"));
+        assert!(case_matches("group=g;k=p*", "group=g;k=poly6;h=2"));
+        assert!(!case_matches("group=g;k=s*", "group=g;k=poly6"));
+        assert!(!case_matches("missing=1", "group=g"));
+        assert!(case_matches("", "group=g"));
+    }
+
+    #[test]
+    fn rules_pass_and_fail() {
+        let metrics = [
+            m("group=a;x=1", "err", 1e-9),
+            m("group=a;x=2", "err", -3e-8),
+        ];
+        let base = "name='c'\nmetric='err'\nwhy='w'\nreference='analytic: x'\n";
+        let rows = evaluate(
+            &[check(&format!("{base}rule='abs<='\ntarget=1e-8\n"))],
+            &metrics,
+        );
+        assert_eq!(
+            rows.iter().map(|r| r.pass).collect::<Vec<_>>(),
+            [true, false]
+        );
+        let rows = evaluate(
+            &[check(&format!(
+                "{base}rule='abs<='\ntarget=1e-8\naggregate='max_abs'\n"
+            ))],
+            &metrics,
+        );
+        assert_eq!(rows.len(), 1);
+        assert!(!rows[0].pass);
+        assert_eq!(rows[0].value, 3e-8);
+        let rows = evaluate(
+            &[check(&format!(
+                "{base}rule='within'\ntarget=0.0\ntolerance=1e-8\naggregate='max'\n"
+            ))],
+            &metrics,
+        );
+        assert!(rows[0].pass);
+        let rows = evaluate(
+            &[check(&format!(
+                "{base}rule='rel_within'\ntarget=2.0\ntolerance=0.1\n"
+            ))],
+            &[
+                m("c", "err", 2.1),
+                m("d", "err", 2.3),
+                m("e", "err", f64::NAN),
+            ],
+        );
+        assert_eq!(
+            rows.iter().map(|r| r.pass).collect::<Vec<_>>(),
+            [true, false, false]
+        );
+    }
+
+    #[test]
+    fn a_check_matching_nothing_fails() {
+        let c = check(
+            "name='c'\nmetric='nope'\nrule='<='\ntarget=1.0\nwhy='w'\nreference='analytic: x'\n",
+        );
+        let rows = evaluate(&[c], &[m("group=a", "err", 0.0)]);
+        assert_eq!(rows.len(), 1);
+        assert!(!rows[0].pass);
+        assert!(rows[0].note.as_deref().unwrap().contains("no metric"));
+    }
+
+    #[test]
+    fn nan_poisons_aggregates() {
+        let c = check(
+            "name='c'\nmetric='e'\nrule='<='\ntarget=1.0\naggregate='max'\nwhy='w'\nreference='analytic: x'\n",
+        );
+        let rows = evaluate(
+            &[c],
+            &[m("a", "e", 0.0), m("b", "e", f64::NAN), m("c", "e", 0.5)],
+        );
+        assert!(rows[0].value.is_nan());
+        assert!(!rows[0].pass);
+    }
+
+    #[test]
+    fn tolerance_consistency() {
+        let c: CheckSpec = toml::from_str(
+            "name='c'\nmetric='e'\nrule='within'\ntarget=1.0\nwhy='w'\nreference='r'\n",
+        )
+        .unwrap();
+        assert!(c.validate().is_err());
+        let c: CheckSpec = toml::from_str(
+            "name='c'\nmetric='e'\nrule='<='\ntarget=1.0\ntolerance=1.0\nwhy='w'\nreference='r'\n",
+        )
+        .unwrap();
+        assert!(c.validate().is_err());
+    }
+}

@@ -1,0 +1,336 @@
+//! The study runner: controlled numerical experiments described by `studies/<id>.toml`.
+//!
+//! A study is three things joined by its id: a spec file `studies/<id>.toml` (parameters,
+//! sweeps, profiles, references and checks), a type implementing [`Study`] in
+//! `src/studies/<id_with_underscores>.rs` (behaviour), and one line in the registry
+//! [`crate::studies::registry`]. Behaviour lives in Rust, numbers live in TOML: every
+//! tolerance a study is judged by is a [`check::CheckSpec`] in its spec, with a `why`.
+//!
+//! Entry points: [`Study`] (the trait a study implements), [`spec::StudySpec::load`] and
+//! [`spec::StudySpec::resolve`] (parse, apply a profile and `--set` overrides, expand sweeps
+//! into [`Case`]s), [`runner::run_study`] (run cases in parallel, summarise, evaluate checks,
+//! write the report atomically), [`fit`] (least-squares slope with a confidence interval).
+//!
+//! # Study file schema
+//!
+//! ```toml
+//! question = "One line: what the study answers."
+//! setup = "Markdown paragraph(s) describing the set-up (optional)."
+//!
+//! [[methods]]                 # the variants compared (listed in the report; optional)
+//! id = "standard"
+//! description = "Σ V_j f_j ∇W_ij (Monaghan 1992)"
+//!
+//! [parameters]                # free-form, decoded by the study (unknown keys are errors)
+//! kernel = "cubic_spline"
+//! [parameters.lattice]
+//! h_over_dx = 2.0
+//!
+//! [sweep.convergence]         # a sweep group: cartesian product of its lists
+//! "lattice.h_over_dx" = [1.5, 2.0]   # dotted paths, or nested tables, name parameters
+//! kernel = ["poly6", "cubic_spline"]
+//!
+//! [profiles.quick]            # `quick` and `full` are required
+//! estimated_runtime_s = 5.0
+//! parameters = { kernel = "poly6" }          # overrides, type-checked against [parameters]
+//! sweep.convergence = { kernel = ["poly6"] }  # replaces listed keys' values in a group
+//!
+//! [[references]]              # external data under reference/ (optional)
+//! id = "ghia1982"
+//! file = "ghia1982_u.csv"
+//! source = "Ghia, Ghia & Shin 1982, JCP 48:387"
+//! columns = ["y [1]", "u [1]"]
+//!
+//! [[checks]]                  # see check::CheckSpec
+//! name = "partition_of_unity"
+//! metric = "int_w_minus_1"    # `*` wildcards allowed
+//! cases = "group=quadrature;kernel=poly6"   # `key=glob` conditions on the case label
+//! aggregate = "max_abs"       # each | max | min | max_abs | mean (default each)
+//! rule = "abs<="              # <= | >= | abs<= | within | rel_within
+//! target = 1e-8
+//! tolerance = 0.1             # only for within / rel_within
+//! why = "Gauss–Kronrod is converged to 1e-12; anything larger is a wrong constant."
+//! reference = "analytic: ∫W dV = 1"         # a [[references]] id, or "analytic: …"
+//! ```
+//!
+//! Every sweep group yields cases labelled `group=<g>;key=value;key=value` in the order the
+//! file lists the keys; that label is the `case` column of every CSV the runner writes.
+
+pub mod check;
+pub mod fit;
+pub mod overrides;
+pub mod runner;
+pub mod spec;
+pub mod sweep;
+
+use crate::report::plot::Figure;
+use serde::de::DeserializeOwned;
+use std::fmt;
+use std::path::PathBuf;
+
+/// A study's behaviour. Object-safe: the registry holds `&'static dyn Study`.
+pub trait Study: Send + Sync {
+    /// The study id, equal to the stem of its TOML file (`kernel-normalisation`).
+    fn id(&self) -> &'static str;
+
+    /// Decodes and validates one resolved case's parameters (deny unknown keys; an error names
+    /// the key and the allowed values). Called for every case before any case runs.
+    fn validate(&self, case: &Case) -> Result<(), InputError>;
+
+    /// Runs one case. Must be deterministic; may itself use rayon.
+    fn run_case(&self, case: &Case, progress: &Progress) -> Result<CaseOutput, CaseError>;
+
+    /// Cross-case work: fits, figures, notes. Derived metrics carry their own case labels.
+    fn summarise(&self, input: &SummaryInput<'_>) -> Result<Summary, CaseError>;
+}
+
+/// One resolved case: the full parameter table with the group's swept values substituted.
+#[derive(Clone, Debug)]
+pub struct Case {
+    /// Position in the expanded case list (results are collected in this order).
+    pub index: usize,
+    /// The sweep group this case belongs to.
+    pub group: String,
+    /// `group=<g>;key=value;…`
+    pub label: String,
+    /// The swept keys of this case with their values, in file order.
+    pub swept: Vec<(String, toml::Value)>,
+    /// The resolved parameter table.
+    pub params: toml::Table,
+    /// The spec file, for error messages.
+    pub file: PathBuf,
+}
+
+impl Case {
+    /// Decodes the parameter table into a study's parameter struct (which should use
+    /// `#[serde(deny_unknown_fields)]`). Errors name the file, the case and the key.
+    pub fn decode<T: DeserializeOwned>(&self) -> Result<T, InputError> {
+        let text = toml::to_string(&self.params).map_err(|e| InputError {
+            file: self.file.clone(),
+            key: None,
+            message: format!("case {}: cannot serialise parameters: {e}", self.label),
+        })?;
+        toml::from_str(&text).map_err(|e: toml::de::Error| InputError {
+            file: self.file.clone(),
+            key: None,
+            message: format!(
+                "case {}: invalid [parameters]: {}",
+                self.label,
+                e.to_string().trim_end()
+            ),
+        })
+    }
+}
+
+/// Bad input: a malformed spec, an unknown key, a value out of range. Exit status 2.
+#[derive(Clone, Debug, PartialEq)]
+pub struct InputError {
+    /// The file the error is in.
+    pub file: PathBuf,
+    /// The offending key, as a dotted path, when there is one.
+    pub key: Option<String>,
+    /// What is wrong and what is allowed.
+    pub message: String,
+}
+
+impl InputError {
+    /// An error about `key` in `file`.
+    pub fn key(
+        file: impl Into<PathBuf>,
+        key: impl Into<String>,
+        message: impl Into<String>,
+    ) -> Self {
+        Self {
+            file: file.into(),
+            key: Some(key.into()),
+            message: message.into(),
+        }
+    }
+
+    /// An error about `file` as a whole.
+    pub fn file(file: impl Into<PathBuf>, message: impl Into<String>) -> Self {
+        Self {
+            file: file.into(),
+            key: None,
+            message: message.into(),
+        }
+    }
+}
+
+impl fmt::Display for InputError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match &self.key {
+            Some(k) => write!(f, "{}: key `{k}`: {}", self.file.display(), self.message),
+            None => write!(f, "{}: {}", self.file.display(), self.message),
+        }
+    }
+}
+
+impl std::error::Error for InputError {}
+
+/// A genuine error while running a case or summarising (not a physical blow-up, which is a
+/// [`CaseStatus::Unstable`] result). Exit status 1; the study's report is not written.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CaseError {
+    /// The case label, or `summary`.
+    pub case: String,
+    /// What went wrong.
+    pub message: String,
+}
+
+impl CaseError {
+    /// An error in `case`.
+    pub fn new(case: impl Into<String>, message: impl Into<String>) -> Self {
+        Self {
+            case: case.into(),
+            message: message.into(),
+        }
+    }
+}
+
+impl fmt::Display for CaseError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "case {}: {}", self.case, self.message)
+    }
+}
+
+impl std::error::Error for CaseError {}
+
+/// How a case ended.
+#[derive(Clone, Debug, PartialEq)]
+pub enum CaseStatus {
+    /// Ran to the end.
+    Completed,
+    /// Stopped early for a physical reason (NaN, density error past a bound, particles lost):
+    /// a result, reported, never a panic.
+    Unstable {
+        /// Simulated time at which it stopped.
+        t: f64,
+        /// Step at which it stopped.
+        step: u64,
+        /// Why.
+        reason: String,
+    },
+}
+
+/// One named metric value.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Metric {
+    /// Case label the value belongs to.
+    pub case: String,
+    /// Metric name (dotted names such as `l2.corrected.linear` are conventional).
+    pub name: String,
+    /// The value (NaN is allowed and fails every check).
+    pub value: f64,
+}
+
+/// A long-format table written as `series_<name>.csv` with header `case,<columns…>`.
+/// Column names carry units, e.g. `t [s]`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Series {
+    /// File stem after `series_`.
+    pub name: String,
+    /// Column names after `case`.
+    pub columns: Vec<String>,
+    /// (case label, values) rows; each row has `columns.len()` values.
+    pub rows: Vec<(String, Vec<f64>)>,
+}
+
+impl Series {
+    /// An empty series with the given columns.
+    pub fn new(name: impl Into<String>, columns: &[&str]) -> Self {
+        Self {
+            name: name.into(),
+            columns: columns.iter().map(|c| c.to_string()).collect(),
+            rows: Vec::new(),
+        }
+    }
+
+    /// Appends a row.
+    pub fn push(&mut self, case: &str, values: Vec<f64>) {
+        self.rows.push((case.to_string(), values));
+    }
+}
+
+/// What one case produces.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CaseOutput {
+    /// Metrics of this case, in the order recorded (`wall_s` is added by the runner).
+    pub metrics: Vec<(String, f64)>,
+    /// Series rows of this case (rows carry the case label).
+    pub series: Vec<Series>,
+    /// How the case ended.
+    pub status: CaseStatus,
+}
+
+impl Default for CaseOutput {
+    fn default() -> Self {
+        Self {
+            metrics: Vec::new(),
+            series: Vec::new(),
+            status: CaseStatus::Completed,
+        }
+    }
+}
+
+impl CaseOutput {
+    /// Records a metric.
+    pub fn metric(&mut self, name: impl Into<String>, value: f64) {
+        self.metrics.push((name.into(), value));
+    }
+
+    /// The value of a metric, if recorded.
+    pub fn get(&self, name: &str) -> Option<f64> {
+        self.metrics.iter().find(|(n, _)| n == name).map(|m| m.1)
+    }
+}
+
+/// What [`Study::summarise`] sees: every case and its output, in case order.
+pub struct SummaryInput<'a> {
+    /// The resolved spec (profile, parameters, references).
+    pub spec: &'a spec::ResolvedSpec,
+    /// Cases in order.
+    pub cases: &'a [Case],
+    /// Outputs, one per case.
+    pub outputs: &'a [CaseOutput],
+}
+
+impl SummaryInput<'_> {
+    /// (case, output) pairs of one sweep group.
+    pub fn group<'s>(&'s self, group: &'s str) -> impl Iterator<Item = (&'s Case, &'s CaseOutput)> {
+        self.cases
+            .iter()
+            .zip(self.outputs)
+            .filter(move |(c, _)| c.group == group)
+    }
+}
+
+/// What [`Study::summarise`] returns.
+#[derive(Default)]
+pub struct Summary {
+    /// Derived metrics (fits, aggregates) with their own case labels; checks see them too.
+    pub metrics: Vec<Metric>,
+    /// Extra series.
+    pub series: Vec<Series>,
+    /// Figures, written as `fig_<name>.svg` (and `.png`); their curves are also written as
+    /// `series_<name>.csv`.
+    pub figures: Vec<Figure>,
+    /// Markdown for the report's results section.
+    pub markdown: String,
+}
+
+/// Progress handle passed to a running case: lets a long case say where it is.
+pub struct Progress {
+    bar: indicatif::ProgressBar,
+}
+
+impl Progress {
+    pub(crate) fn new(bar: indicatif::ProgressBar) -> Self {
+        Self { bar }
+    }
+
+    /// Sets the message shown beside the study's progress bar (hidden when not a terminal).
+    pub fn message(&self, msg: impl Into<String>) {
+        self.bar.set_message(msg.into());
+    }
+}
