@@ -13,8 +13,10 @@
 //! - [`smoothing`]: per-particle kernel shapes (isotropic, ellipsoidal), the stretch rule
 //!   `a(k)`, and pair rules.
 //! - [`quadrature`]: adaptive Gauss–Kronrod and ball integration (the normalisation oracle).
+//! - [`rng`]: SplitMix64, a version-stable seeded generator.
 
 pub mod kernel;
 pub mod math;
 pub mod quadrature;
+pub mod rng;
 pub mod smoothing;
