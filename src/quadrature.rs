@@ -65,10 +65,10 @@ fn panel<const N: usize>(f: &impl Fn(f64) -> [f64; N], a: f64, b: f64) -> ([f64;
         }
     }
     let mut err = 0.0_f64;
-    for n in 0..N {
-        k[n] *= half;
-        g[n] *= half;
-        err = err.max((k[n] - g[n]).abs());
+    for (kn, gn) in k.iter_mut().zip(g.iter_mut()) {
+        *kn *= half;
+        *gn *= half;
+        err = err.max((*kn - *gn).abs());
     }
     (k, err)
 }
@@ -88,8 +88,8 @@ pub fn adaptive_gauss_kronrod<const N: usize>(
         if total_err <= abs_tol || panels.len() >= max_panels {
             let mut sum = [0.0; N];
             for p in &panels {
-                for n in 0..N {
-                    sum[n] += p.2.0[n];
+                for (s, v) in sum.iter_mut().zip(p.2.0) {
+                    *s += v;
                 }
             }
             return (sum, total_err);
@@ -171,8 +171,8 @@ pub fn integrate_ball<const D: usize, const N: usize>(
             v.map(|x| x * jac)
         };
         let (val, _) = adaptive_gauss_kronrod(radial, 0.0, radius, q.radial_tol, 4000);
-        for n in 0..N {
-            total[n] += weight * val[n];
+        for (t, v) in total.iter_mut().zip(val) {
+            *t += weight * v;
         }
     }
     total

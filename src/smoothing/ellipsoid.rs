@@ -42,7 +42,8 @@ impl<const D: usize> Ellipsoid<D> {
     }
 
     /// From the long semi-axis factor `a ≥ 1` and a direction (normalised here; a zero
-    /// direction or `a = 1` gives the isotropic shape).
+    /// direction gives the isotropic shape). `a = 1` with a direction takes the general
+    /// formulas, which then reduce exactly to the isotropic ones.
     ///
     /// # Panics
     /// If `a < 1` or is not finite: semi-axes are ordered `a ≥ b` by construction.
@@ -52,7 +53,7 @@ impl<const D: usize> Ellipsoid<D> {
             "long semi-axis factor a = {a} must be ≥ 1"
         );
         let n = direction.norm();
-        if D < 2 || a == 1.0 || n == 0.0 || !n.is_finite() {
+        if D < 2 || n == 0.0 || !n.is_finite() {
             return Self::isotropic();
         }
         let b = short_axis::<D>(a);

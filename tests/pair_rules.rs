@@ -1,0 +1,129 @@
+//! Pair rules on a seeded random cloud with random ellipsoidal shapes: the momentum-conserving
+//! rules give equal and opposite pair forces (net force at rounding level), the `own` rule
+//! does not (the test shows the defect exists). Net torque is reported, not asserted: forces
+//! between ellipsoidal kernels are non-central under every rule.
+
+use esph::kernel::{Kernel, KernelKind};
+use esph::math::Vector;
+use esph::rng::SplitMix64;
+use esph::smoothing::{Ellipsoid, PairRule};
+
+struct Cloud<const D: usize> {
+    x: Vec<Vector<D>>,
+    shape: Vec<Ellipsoid<D>>,
+    p: Vec<f64>,
+    rho: Vec<f64>,
+    m: Vec<f64>,
+}
+
+fn cloud<const D: usize>(n: usize, seed: u64) -> Cloud<D> {
+    let mut g = SplitMix64::new(seed);
+    let mut c = Cloud {
+        x: vec![],
+        shape: vec![],
+        p: vec![],
+        rho: vec![],
+        m: vec![],
+    };
+    for _ in 0..n {
+        c.x.push(Vector::<D>::from_fn(|_, _| g.range(0.0, 1.0)));
+        let dir = Vector::<D>::from_fn(|_, _| g.range(-1.0, 1.0));
+        c.shape.push(Ellipsoid::from_axes(g.range(1.0, 1.8), &dir));
+        c.p.push(g.range(0.5, 2.0));
+        c.rho.push(g.range(0.9, 1.1));
+        c.m.push(g.range(0.8, 1.2));
+    }
+    c
+}
+
+/// (net force / Σ|F|, net torque / Σ|r × F|) for the pressure force
+/// `F_i = −m_i Σ_j m_j (P_i/ρ_i² g_i + P_j/ρ_j² g_j)`, each particle gathering from all.
+fn balance<const D: usize>(c: &Cloud<D>, rule: PairRule) -> (f64, f64) {
+    let k = KernelKind::Spiky.build::<D>(0.5).unwrap();
+    let n = c.x.len();
+    let mut forces = vec![Vector::<D>::zeros(); n];
+    let mut pairs = 0;
+    for (i, force) in forces.iter_mut().enumerate() {
+        for j in 0..n {
+            if i == j {
+                continue;
+            }
+            let r = c.x[i] - c.x[j];
+            if r.norm() >= 1.8 * k.support() {
+                continue;
+            }
+            let pk = rule.evaluate(&k, &c.shape[i], &c.shape[j], &r);
+            if pk.grad_i.norm() > 0.0 {
+                pairs += 1;
+            }
+            let (ai, aj) = (
+                c.p[i] / (c.rho[i] * c.rho[i]),
+                c.p[j] / (c.rho[j] * c.rho[j]),
+            );
+            *force -= (pk.grad_i * ai + pk.grad_j * aj) * (c.m[i] * c.m[j]);
+        }
+    }
+    assert!(
+        pairs > 10 * n,
+        "the cloud must be dense enough to test anything ({pairs} pairs)"
+    );
+    let net: Vector<D> = forces.iter().sum();
+    let total: f64 = forces.iter().map(|f| f.norm()).sum();
+    let (mut torque, mut torque_scale) = (0.0, 0.0);
+    if D >= 2 {
+        for (x, f) in c.x.iter().zip(&forces) {
+            let t = x[0] * f[1] - x[1] * f[0];
+            torque += t;
+            torque_scale += t.abs();
+        }
+    }
+    (
+        net.norm() / total,
+        torque.abs() / torque_scale.max(f64::MIN_POSITIVE),
+    )
+}
+
+fn check<const D: usize>() {
+    let c = cloud::<D>(80, 1234 + D as u64);
+    for rule in PairRule::ALL {
+        let (net, torque) = balance(&c, rule);
+        println!(
+            "{}D {:<12} |ΣF|/Σ|F| = {net:.2e}   |Στ|/Σ|τ| (z) = {torque:.2e}",
+            D,
+            rule.name()
+        );
+        if rule.conserves_momentum() {
+            assert!(net < 1e-12, "{}D {}: net force {net:e}", D, rule.name());
+        } else {
+            assert!(
+                net > 1e-3,
+                "{}D {}: the defect should show, net force {net:e}",
+                D,
+                rule.name()
+            );
+        }
+    }
+}
+
+#[test]
+fn momentum_conserving_rules_balance_2d() {
+    check::<2>();
+}
+
+#[test]
+fn momentum_conserving_rules_balance_3d() {
+    check::<3>();
+}
+
+#[test]
+fn rules_agree_when_shapes_are_isotropic() {
+    let k = KernelKind::CubicSpline.build::<2>(1.0).unwrap();
+    let iso = Ellipsoid::<2>::isotropic();
+    let r = Vector::<2>::new(0.3, -0.2);
+    for rule in PairRule::ALL {
+        let pk = rule.evaluate(&k, &iso, &iso, &r);
+        assert_eq!(pk.w, k.value(r.norm()), "{}", rule.name());
+        assert_eq!(pk.grad_i, k.gradient(&r), "{}", rule.name());
+        assert_eq!(pk.grad_j, k.gradient(&r), "{}", rule.name());
+    }
+}
