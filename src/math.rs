@@ -6,7 +6,7 @@
 //! use faer instead.
 //!
 //! Entry points: [`Vector`], [`Tensor`], [`unit_ball_volume`], [`unit_sphere_area`],
-//! [`determinant`].
+//! [`determinant`], [`symmetric_eigen`].
 
 use std::f64::consts::PI;
 
@@ -56,5 +56,66 @@ pub fn determinant<const D: usize>(t: &Tensor<D>) -> f64 {
                 + t[(0, 2)] * (t[(1, 0)] * t[(2, 1)] - t[(1, 1)] * t[(2, 0)])
         }
         _ => panic!("dimension {D} is not supported"),
+    }
+}
+
+/// Eigen-decomposition of a symmetric `D × D` tensor by cyclic Jacobi rotations
+/// (Golub & Van Loan, "Matrix Computations", §8.5). Returns eigenvalues sorted in decreasing
+/// order and the matching unit eigenvectors as the columns of the second value.
+pub fn symmetric_eigen<const D: usize>(t: &Tensor<D>) -> (Vector<D>, Tensor<D>) {
+    let mut a = (*t + t.transpose()) * 0.5;
+    let mut v = Tensor::<D>::identity();
+    for _sweep in 0..50 {
+        let off: f64 = (0..D)
+            .flat_map(|p| (p + 1..D).map(move |q| (p, q)))
+            .map(|(p, q)| a[(p, q)] * a[(p, q)])
+            .sum();
+        let scale: f64 = (0..D).map(|p| a[(p, p)] * a[(p, p)]).sum::<f64>() + off;
+        if off <= 1e-32 * scale || off == 0.0 {
+            break;
+        }
+        for p in 0..D {
+            for q in p + 1..D {
+                if a[(p, q)] == 0.0 {
+                    continue;
+                }
+                let theta = (a[(q, q)] - a[(p, p)]) / (2.0 * a[(p, q)]);
+                let tan = theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt());
+                let tan = if theta == 0.0 { 1.0 } else { tan };
+                let c = 1.0 / (tan * tan + 1.0).sqrt();
+                let s = tan * c;
+                let mut rot = Tensor::<D>::identity();
+                rot[(p, p)] = c;
+                rot[(q, q)] = c;
+                rot[(p, q)] = s;
+                rot[(q, p)] = -s;
+                a = rot.transpose() * a * rot;
+                v *= rot;
+            }
+        }
+    }
+    let mut order: Vec<usize> = (0..D).collect();
+    order.sort_by(|&i, &j| a[(j, j)].total_cmp(&a[(i, i)]));
+    let values = Vector::<D>::from_fn(|i, _| a[(order[i], order[i])]);
+    let vectors = Tensor::<D>::from_fn(|r, c| v[(r, order[c])]);
+    (values, vectors)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn symmetric_eigen_reconstructs_the_tensor() {
+        let t = Tensor::<3>::new(4.0, 1.0, -2.0, 1.0, 3.0, 0.5, -2.0, 0.5, 1.0);
+        let (l, v) = symmetric_eigen(&t);
+        let back = v * Tensor::<3>::from_diagonal(&l) * v.transpose();
+        assert!((back - t).norm() < 1e-12, "{back}");
+        assert!((v.transpose() * v - Tensor::<3>::identity()).norm() < 1e-12);
+        assert!(l[0] >= l[1] && l[1] >= l[2]);
+        assert!((determinant(&t) - l.iter().product::<f64>()).abs() < 1e-12);
+        let d = Tensor::<2>::new(2.0, 0.0, 0.0, 5.0);
+        let (l2, _) = symmetric_eigen(&d);
+        assert_eq!((l2[0], l2[1]), (5.0, 2.0));
     }
 }
