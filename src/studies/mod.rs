@@ -7,10 +7,12 @@
 //!
 //! Entry points: [`registry`], [`find`].
 
+pub mod kernel_normalisation;
+
 use crate::study::Study;
 
 /// Every study, in the order `esph list` and `esph run all` use.
-pub static REGISTRY: &[&dyn Study] = &[];
+pub static REGISTRY: &[&dyn Study] = &[&kernel_normalisation::KernelNormalisation];
 
 /// Every registered study.
 pub fn registry() -> &'static [&'static dyn Study] {
