@@ -8,7 +8,7 @@
 //! checks summary. The formats are described for users in `reports/README.md`.
 //!
 //! Entry points: [`write_study`] (all files of one study into a directory), [`index::write_index`],
-//! [`plot::Figure`], [`Provenance`], [`fmt_num`].
+//! [`plot::Figure`], [`Provenance`], [`fmt_num`], [`fmt_sig`].
 
 pub mod csv_out;
 pub mod index;
@@ -60,6 +60,21 @@ pub fn fmt_num(v: f64) -> String {
         format!("{v}")
     } else {
         format!("{v:e}")
+    }
+}
+
+/// A number to `digits` significant digits, for tables meant to be read (CSV files keep
+/// [`fmt_num`]'s full precision).
+pub fn fmt_sig(v: f64, digits: usize) -> String {
+    let a = v.abs();
+    if v == 0.0 || !v.is_finite() {
+        return format!("{v}");
+    }
+    if (1e-3..1e4).contains(&a) {
+        let decimals = (digits as i32 - 1 - a.log10().floor() as i32).max(0) as usize;
+        format!("{v:.decimals$}")
+    } else {
+        format!("{v:.prec$e}", prec = digits.saturating_sub(1))
     }
 }
 
@@ -131,5 +146,8 @@ mod tests {
         assert_eq!(fmt_num(1e-12), "1e-12");
         assert_eq!(fmt_num(0.25), "0.25");
         assert_eq!(fmt_num(f64::NAN), "NaN");
+        assert_eq!(fmt_sig(0.012345, 3), "0.0123");
+        assert_eq!(fmt_sig(1.5e-14, 2), "1.5e-14");
+        assert_eq!(fmt_sig(123.456, 3), "123");
     }
 }

@@ -457,7 +457,7 @@ impl Study for KernelNormalisation {
             for &d in &dims {
                 let f = |name| {
                     worst(k, d, name)
-                        .map(crate::report::fmt_num)
+                        .map(|v| crate::report::fmt_sig(v, 2))
                         .unwrap_or_else(|| "—".into())
                 };
                 let _ = writeln!(

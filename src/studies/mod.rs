@@ -7,12 +7,16 @@
 //!
 //! Entry points: [`registry`], [`find`].
 
+pub mod gradient_accuracy;
 pub mod kernel_normalisation;
 
 use crate::study::Study;
 
 /// Every study, in the order `esph list` and `esph run all` use.
-pub static REGISTRY: &[&dyn Study] = &[&kernel_normalisation::KernelNormalisation];
+pub static REGISTRY: &[&dyn Study] = &[
+    &kernel_normalisation::KernelNormalisation,
+    &gradient_accuracy::GradientAccuracy,
+];
 
 /// Every registered study.
 pub fn registry() -> &'static [&'static dyn Study] {
