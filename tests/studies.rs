@@ -1,0 +1,166 @@
+//! Every study file has a registered study and vice versa, every referenced reference file
+//! exists, and every study's `quick` profile runs through the binary with all checks passing
+//! (the README's main command, `esph run all`, on a fresh output directory).
+
+use esph::study::spec::StudySpec;
+use std::collections::BTreeSet;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn study_files() -> BTreeSet<String> {
+    std::fs::read_dir(root().join("studies"))
+        .expect("studies/ exists")
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "toml"))
+        .map(|p| p.file_stem().unwrap().to_string_lossy().into_owned())
+        .collect()
+}
+
+#[test]
+fn every_toml_has_a_study_and_every_study_a_toml() {
+    let registered: BTreeSet<String> = esph::studies::registry()
+        .iter()
+        .map(|s| s.id().to_string())
+        .collect();
+    assert_eq!(
+        study_files(),
+        registered,
+        "studies/*.toml and the registry in src/studies/mod.rs differ"
+    );
+    assert!(!registered.is_empty());
+}
+
+#[test]
+fn every_spec_parses_and_every_reference_file_exists() {
+    for id in study_files() {
+        let spec = StudySpec::load(&root().join("studies").join(format!("{id}.toml")))
+            .unwrap_or_else(|e| panic!("{e}"));
+        assert!(
+            !spec.checks.is_empty(),
+            "{id}: a study without checks judges nothing"
+        );
+        for r in &spec.references {
+            let p = root().join("reference").join(&r.file);
+            assert!(
+                p.is_file(),
+                "{id}: reference `{}` names missing file {}",
+                r.id,
+                p.display()
+            );
+        }
+        for c in &spec.checks {
+            assert!(
+                c.reference.starts_with("analytic:")
+                    || spec.references.iter().any(|r| r.id == c.reference),
+                "{id}: check {} has an unknown reference",
+                c.name
+            );
+        }
+    }
+}
+
+fn read(p: &Path) -> String {
+    std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
+}
+
+#[test]
+fn quick_profiles_run_and_pass() {
+    let out = std::env::temp_dir().join(format!("esph-studies-quick-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    let run = Command::new(env!("CARGO_BIN_EXE_esph"))
+        .current_dir(root())
+        .args(["run", "all", "--profile", "quick", "--jobs", "2", "--out"])
+        .arg(&out)
+        .output()
+        .expect("binary runs");
+    let stdout = String::from_utf8_lossy(&run.stdout);
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    assert_eq!(
+        run.status.code(),
+        Some(0),
+        "stdout:\n{stdout}\nstderr:\n{stderr}"
+    );
+    for s in esph::studies::registry() {
+        let dir = out.join(s.id());
+        for f in ["report.md", "metrics.csv", "checks.csv"] {
+            assert!(dir.join(f).is_file(), "{}: missing {f}", s.id());
+        }
+        let checks = read(&dir.join("checks.csv"));
+        assert!(checks.starts_with("check,case,value,rule,target,verdict,reference\n"));
+        assert!(
+            checks.lines().skip(1).all(|l| l.contains(",pass,")),
+            "{}:\n{checks}",
+            s.id()
+        );
+        let metrics = read(&dir.join("metrics.csv"));
+        assert!(metrics.starts_with("case,metric,value\n"));
+        let cases: BTreeSet<&str> = metrics
+            .lines()
+            .skip(1)
+            .filter_map(|l| l.split(',').next())
+            .filter(|c| !c.contains("estimator="))
+            .collect();
+        let timed: BTreeSet<&str> = metrics
+            .lines()
+            .filter(|l| l.contains(",wall_s,"))
+            .filter_map(|l| l.split(',').next())
+            .collect();
+        let case_rows: BTreeSet<&str> = cases
+            .iter()
+            .copied()
+            .filter(|c| timed.contains(c))
+            .collect();
+        assert!(
+            !timed.is_empty() && case_rows == timed,
+            "{}: every case records wall_s",
+            s.id()
+        );
+        let report = read(&dir.join("report.md"));
+        for needle in [
+            "## Checks",
+            "## Provenance",
+            "git revision",
+            "resolved-spec hash",
+            "threads | 2",
+        ] {
+            assert!(
+                report.contains(needle),
+                "{}: report.md lacks `{needle}`",
+                s.id()
+            );
+        }
+        let figures: Vec<_> = std::fs::read_dir(&dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .filter(|n| n.starts_with("fig_") && n.ends_with(".svg"))
+            .collect();
+        assert!(!figures.is_empty(), "{}: no figures", s.id());
+        for f in figures {
+            let stem = f.trim_start_matches("fig_").trim_end_matches(".svg");
+            assert!(
+                dir.join(format!("series_{stem}.csv")).is_file(),
+                "{}: figure {f} has no series",
+                s.id()
+            );
+            assert!(dir.join(format!("fig_{stem}.png")).is_file());
+        }
+    }
+    let index = read(&out.join("index.md"));
+    for s in esph::studies::registry() {
+        assert!(
+            index.contains(&format!("[report]({}/report.md)", s.id())),
+            "index.md:\n{index}"
+        );
+    }
+    let leftovers: Vec<_> = std::fs::read_dir(&out)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.starts_with('.'))
+        .collect();
+    assert!(leftovers.is_empty(), "temporary files left: {leftovers:?}");
+    std::fs::remove_dir_all(&out).unwrap();
+}
