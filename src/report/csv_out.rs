@@ -1,5 +1,5 @@
 //! CSV writers for `metrics.csv`, `checks.csv` and `series_<name>.csv` (the csv crate does
-//! the quoting; numbers are written by [`fmt_num`](super::fmt_num) so they round-trip).
+//! the quoting; numbers are written by [`fmt_num`] so they round-trip).
 //!
 //! Entry points: [`write_metrics`], [`write_checks`], [`write_series`], [`read_checks`].
 

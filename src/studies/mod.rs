@@ -1,7 +1,7 @@
 //! The study registry: one line per study, joined to `studies/<id>.toml` by id.
 //!
 //! To add a study: write `studies/<id>.toml`, write `src/studies/<id_with_underscores>.rs`
-//! with a type implementing [`Study`](crate::study::Study), and add it to [`REGISTRY`]. The
+//! with a type implementing [`Study`], and add it to [`REGISTRY`]. The
 //! test `tests/studies.rs` checks that every TOML has a study and every study a TOML, and runs
 //! every study's `quick` profile.
 //!
