@@ -14,9 +14,12 @@
 //!   `a(k)`, and pair rules.
 //! - [`quadrature`]: adaptive Gauss–Kronrod and ball integration (the normalisation oracle).
 //! - [`rng`]: SplitMix64, a version-stable seeded generator.
+//! - [`surface`]: implicit surface from particles, mean-curvature-flow smoothing, marching
+//!   squares and marching tetrahedra, SVG/PLY export.
 
 pub mod kernel;
 pub mod math;
 pub mod quadrature;
 pub mod rng;
 pub mod smoothing;
+pub mod surface;
