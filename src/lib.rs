@@ -14,6 +14,8 @@
 //!   `a(k)`, and pair rules.
 //! - [`quadrature`]: adaptive Gauss–Kronrod and ball integration (the normalisation oracle).
 //! - [`rng`]: SplitMix64, a version-stable seeded generator.
+//! - [`surface`]: implicit surface from particles, mean-curvature-flow smoothing, marching
+//!   squares and marching tetrahedra, SVG/PLY export.
 
 pub mod cli;
 pub mod kernel;
@@ -24,3 +26,4 @@ pub mod rng;
 pub mod smoothing;
 pub mod studies;
 pub mod study;
+pub mod surface;
