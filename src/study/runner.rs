@@ -59,16 +59,15 @@ impl StudyResult {
     }
 }
 
-/// The directory holding `studies/` and `reference/`: the working directory when it has a
-/// `studies/` folder, else the crate's source directory (so the binary works from anywhere in
-/// a checkout).
+/// The directory holding `studies/` and `reference/`: the nearest of the working directory
+/// and its ancestors that has a `studies/` folder, else the crate's source directory (so the
+/// binary works from anywhere inside a checkout).
 pub fn project_dir() -> PathBuf {
     let cwd = std::env::current_dir().unwrap_or_else(|_| PathBuf::from("."));
-    if cwd.join("studies").is_dir() {
-        cwd
-    } else {
-        PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-    }
+    cwd.ancestors()
+        .find(|d| d.join("studies").is_dir())
+        .map(Path::to_path_buf)
+        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")))
 }
 
 /// `git rev-parse HEAD` in `dir`, with `-dirty` when tracked files differ; `unknown` without
