@@ -165,6 +165,13 @@ pub struct Figure {
     pub curves: Vec<Curve>,
 }
 
+/// Choices made from the data before drawing.
+struct Layout {
+    x_decades: bool,
+    y_decades: bool,
+    legend: SeriesLabelPosition,
+}
+
 fn usable(v: f64, s: Scale) -> bool {
     v.is_finite() && (s == Scale::Linear || v > 0.0)
 }
@@ -198,8 +205,20 @@ fn range(values: impl Iterator<Item = f64>, s: Scale) -> (f64, f64) {
     }
 }
 
-fn tick(v: &f64, s: Scale) -> String {
+/// Whether a log axis over `[lo, hi]` holds at least two powers of ten (then only those are
+/// labelled, so minor ticks do not crowd the axis).
+fn decades(lo: f64, hi: f64, s: Scale) -> bool {
+    s == Scale::Log && hi.log10().floor() - lo.log10().ceil() >= 1.0
+}
+
+fn tick(v: &f64, s: Scale, decades_only: bool) -> String {
     let a = v.abs();
+    if decades_only {
+        let l = a.log10();
+        if (l - l.round()).abs() > 1e-9 {
+            return String::new();
+        }
+    }
     if s == Scale::Log || (a != 0.0 && !(1e-3..1e4).contains(&a)) {
         let e = format!("{v:.0e}");
         e.strip_suffix("e0").map(str::to_string).unwrap_or(e)
@@ -270,17 +289,66 @@ impl Figure {
                 .flat_map(|c| c.points.iter().map(|p| p.1)),
             self.y.scale,
         );
+        let layout = Layout {
+            x_decades: decades(x0, x1, self.x.scale),
+            y_decades: decades(y0, y1, self.y.scale),
+            legend: self.emptiest_corner((x0, x1), (y0, y1)),
+        };
         match (self.x.scale, self.y.scale) {
-            (Scale::Linear, Scale::Linear) => self.draw_in(root, x0..x1, y0..y1),
-            (Scale::Log, Scale::Linear) => self.draw_in(root, (x0..x1).log_scale(), y0..y1),
-            (Scale::Linear, Scale::Log) => self.draw_in(root, x0..x1, (y0..y1).log_scale()),
+            (Scale::Linear, Scale::Linear) => self.draw_in(root, x0..x1, y0..y1, layout),
+            (Scale::Log, Scale::Linear) => self.draw_in(root, (x0..x1).log_scale(), y0..y1, layout),
+            (Scale::Linear, Scale::Log) => self.draw_in(root, x0..x1, (y0..y1).log_scale(), layout),
             (Scale::Log, Scale::Log) => {
-                self.draw_in(root, (x0..x1).log_scale(), (y0..y1).log_scale())
+                self.draw_in(root, (x0..x1).log_scale(), (y0..y1).log_scale(), layout)
             }
         }
     }
 
-    fn draw_in<DB, X, Y>(&self, root: DrawingArea<DB, Shift>, xr: X, yr: Y) -> Result<(), String>
+    /// The plot corner with the fewest points (in axis-scaled coordinates): the legend goes
+    /// there, so it hides as little data as possible.
+    fn emptiest_corner(&self, xr: (f64, f64), yr: (f64, f64)) -> SeriesLabelPosition {
+        let unit = |v: f64, (lo, hi): (f64, f64), s: Scale| match s {
+            Scale::Linear => (v - lo) / (hi - lo),
+            Scale::Log => (v.log10() - lo.log10()) / (hi.log10() - lo.log10()),
+        };
+        let mut counts = [0usize; 4];
+        for c in &self.curves {
+            for &(x, y) in &c.points {
+                if !(usable(x, self.x.scale) && usable(y, self.y.scale)) {
+                    continue;
+                }
+                let (u, w) = (unit(x, xr, self.x.scale), unit(y, yr, self.y.scale));
+                if u < 0.45 && w > 0.55 {
+                    counts[0] += 1;
+                }
+                if u > 0.55 && w > 0.55 {
+                    counts[1] += 1;
+                }
+                if u < 0.45 && w < 0.45 {
+                    counts[2] += 1;
+                }
+                if u > 0.55 && w < 0.45 {
+                    counts[3] += 1;
+                }
+            }
+        }
+        let best = (0..4).min_by_key(|&i| counts[i]).unwrap_or(0);
+        [
+            SeriesLabelPosition::UpperLeft,
+            SeriesLabelPosition::UpperRight,
+            SeriesLabelPosition::LowerLeft,
+            SeriesLabelPosition::LowerRight,
+        ][best]
+            .clone()
+    }
+
+    fn draw_in<DB, X, Y>(
+        &self,
+        root: DrawingArea<DB, Shift>,
+        xr: X,
+        yr: Y,
+        layout: Layout,
+    ) -> Result<(), String>
     where
         DB: DrawingBackend,
         DB::ErrorType: 'static,
@@ -307,8 +375,8 @@ impl Figure {
             .y_desc(self.y.title())
             .axis_desc_style(font(17.0))
             .label_style(font(14.0))
-            .x_label_formatter(&|v| tick(v, xs))
-            .y_label_formatter(&|v| tick(v, ys))
+            .x_label_formatter(&|v| tick(v, xs, layout.x_decades))
+            .y_label_formatter(&|v| tick(v, ys, layout.y_decades))
             .light_line_style(RGBColor(235, 235, 235))
             .draw()
             .map_err(err)?;
@@ -367,7 +435,7 @@ impl Figure {
                 .background_style(WHITE.mix(0.85))
                 .border_style(BLACK.mix(0.4))
                 .label_font(font(14.0))
-                .position(SeriesLabelPosition::UpperLeft)
+                .position(layout.legend)
                 .draw()
                 .map_err(err)?;
         }
@@ -384,7 +452,10 @@ mod tests {
     fn ranges_and_ticks() {
         let (lo, hi) = range([1e-3, 1e-1, -1.0, f64::NAN].into_iter(), Scale::Log);
         assert!(lo < 1e-3 && lo > 1e-4 && hi > 1e-1 && hi < 1.0);
-        assert_eq!(tick(&0.25, Scale::Linear), "0.25");
-        assert_eq!(tick(&1e-6, Scale::Log), "1e-6");
+        assert_eq!(tick(&0.25, Scale::Linear, false), "0.25");
+        assert_eq!(tick(&1e-6, Scale::Log, true), "1e-6");
+        assert_eq!(tick(&3e-6, Scale::Log, true), "");
+        assert_eq!(tick(&3e-6, Scale::Log, false), "3e-6");
+        assert!(decades(0.5e-3, 2e-2, Scale::Log) && !decades(2e-3, 9e-3, Scale::Log));
     }
 }
