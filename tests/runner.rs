@@ -6,7 +6,8 @@ use esph::report::plot::{Axis, Curve, Figure};
 use esph::study::runner::run_study;
 use esph::study::spec::StudySpec;
 use esph::study::{
-    Case, CaseError, CaseOutput, CaseStatus, InputError, Progress, Study, Summary, SummaryInput,
+    Case, CaseError, CaseOutput, CaseStatus, InputError, Progress, Series, Study, Summary,
+    SummaryInput,
 };
 use indicatif::ProgressBar;
 use serde::Deserialize;
@@ -50,6 +51,11 @@ impl Study for Toy {
             .sum();
         out.metric("value", v);
         out.metric("square", p.x * p.x);
+        let mut history = Series::new("history", &["t [s]", "e [J]"]);
+        for step in 0..3 {
+            history.push(&case.label, vec![step as f64, p.x * step as f64]);
+        }
+        out.series.push(history);
         if p.x > 2.5 {
             out.status = CaseStatus::Unstable {
                 t: 0.5,

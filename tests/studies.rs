@@ -164,3 +164,33 @@ fn quick_profiles_run_and_pass() {
     assert!(leftovers.is_empty(), "temporary files left: {leftovers:?}");
     std::fs::remove_dir_all(&out).unwrap();
 }
+
+#[test]
+fn results_do_not_depend_on_thread_count() {
+    let metrics = |jobs: &str| {
+        let out =
+            std::env::temp_dir().join(format!("esph-studies-jobs{jobs}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&out);
+        let run = Command::new(env!("CARGO_BIN_EXE_esph"))
+            .current_dir(root())
+            .args(["run", "gradient-accuracy", "--jobs", jobs, "--out"])
+            .arg(&out)
+            .output()
+            .expect("binary runs");
+        assert_eq!(
+            run.status.code(),
+            Some(0),
+            "{}",
+            String::from_utf8_lossy(&run.stderr)
+        );
+        let m: Vec<String> = read(&out.join("gradient-accuracy/metrics.csv"))
+            .lines()
+            .filter(|l| !l.contains(",wall_s,"))
+            .map(String::from)
+            .collect();
+        let c = read(&out.join("gradient-accuracy/checks.csv"));
+        std::fs::remove_dir_all(&out).unwrap();
+        (m, c)
+    };
+    assert_eq!(metrics("1"), metrics("2"));
+}

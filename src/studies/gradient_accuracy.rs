@@ -458,9 +458,13 @@ impl Study for GradientAccuracy {
                 cells.join(" | ")
             );
         }
+        let mut order_rows = Vec::new();
         for &jt in &jitters {
             let mut fig = Figure::new(
-                format!("jittered_sincos_{}", (jt * 1000.0).round() as i64),
+                format!(
+                    "jittered_sincos_jitter_{}",
+                    jt.to_string().replace('.', "p")
+                ),
                 format!("Mean gradient error vs Δx, sincos field, jitter {jt}·Δx"),
                 Axis::log("Δx", "1"),
                 Axis::log("mean relative L2 error", "1"),
@@ -481,6 +485,10 @@ impl Study for GradientAccuracy {
                 let xs: Vec<f64> = pts.iter().map(|p| p.0.ln()).collect();
                 let ys: Vec<f64> = pts.iter().map(|p| p.1.ln()).collect();
                 if let Some(f) = linear_fit(&xs, &ys, level) {
+                    order_rows.push(format!(
+                        "| {jt} | {est} | {:.2} [{:.2}, {:.2}] |",
+                        f.slope, f.slope_lo, f.slope_hi
+                    ));
                     let case = format!("group=jittered;jitter={jt};estimator={est};field=sincos");
                     for (name, v) in [
                         ("order", f.slope),
@@ -496,7 +504,26 @@ impl Study for GradientAccuracy {
                 }
                 fig.push(Curve::line(est, pts));
             }
+            let dxs: Vec<f64> = keys.iter().filter(|k| k.0 == jt).map(|k| k.1).collect();
+            if let (Some(&lo), Some(&hi)) = (dxs.first(), dxs.last()) {
+                let at = |est: &str| {
+                    jit.iter()
+                        .filter(|r| r.1.jitter == jt && r.1.dx == hi)
+                        .map(|r| get(r.2, &format!("l2.{est}.sincos")))
+                        .next()
+                        .unwrap_or(1.0)
+                };
+                fig.push(Curve::slope_guide(1.0, hi, lo, at("corrected") * 2.0));
+                fig.push(Curve::slope_guide(-1.0, hi, lo, at("standard") * 0.5));
+            }
             s.figures.push(fig);
+        }
+        if !order_rows.is_empty() {
+            let _ = writeln!(
+                s.markdown,
+                "\n### Observed order on jittered lattices (sincos, fit to the seed means)\n\nTheory (set-up): corrected 1, difference 0, standard and symmetric −1.\n\n| jitter | estimator | order [{pct} % interval] |\n| --- | --- | --- |\n{}",
+                order_rows.join("\n")
+            );
         }
         s.series.push(series);
 
