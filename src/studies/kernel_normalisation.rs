@@ -525,6 +525,47 @@ impl Study for KernelNormalisation {
                 md,
                 "Rows `h/Δx` (support radius over spacing), columns `a`; the axis at the stated angle from a lattice axis.\n"
             );
+            let bias = |k: KernelKind, h: f64, a: Option<f64>| -> Vec<f64> {
+                lat.iter()
+                    .filter(|(_, p, _)| {
+                        p.kernel == k
+                            && p.lattice.kind == LatticeKind::Square
+                            && p.orientation_deg == 0.0
+                            && p.lattice.h_over_dx == h
+                            && a.is_none_or(|a| p.a == a)
+                    })
+                    .filter_map(|(_, _, o)| o.get("density_bias"))
+                    .collect()
+            };
+            let mut rows = Vec::new();
+            let mut kernels: Vec<KernelKind> = lat.iter().map(|(_, p, _)| p.kernel).collect();
+            kernels.sort();
+            kernels.dedup();
+            for k in kernels {
+                let at2 = bias(k, 2.0, None);
+                let at15 = bias(k, 1.5, Some(1.8));
+                if at2.is_empty() || at15.is_empty() {
+                    continue;
+                }
+                let (lo, hi) = at2
+                    .iter()
+                    .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), v| {
+                        (l.min(*v), h.max(*v))
+                    });
+                rows.push(format!(
+                    "| {k} | {:+.1} % … {:+.1} % | {:+.1} % |",
+                    100.0 * lo,
+                    100.0 * hi,
+                    100.0 * at15[0]
+                ));
+            }
+            if !rows.is_empty() {
+                let _ = writeln!(
+                    md,
+                    "The method note states ±1–5 % at h = 2Δx and +46 % at h = 1.5Δx with a = 1.8 along a lattice axis (kernel not stated). Measured on the square lattice, axis along x:\n\n| kernel | h/Δx = 2, over the swept a | h/Δx = 1.5, a = 1.8 |\n| --- | --- | --- |\n{}\n",
+                    rows.join("\n")
+                );
+            }
         }
         for (k, kind, o) in keys {
             let deg = o as f64 / 1000.0;
