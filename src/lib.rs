@@ -7,6 +7,7 @@
 //!
 //! ## Map of the modules
 //!
+//! - [`analytic`]: exact solutions (start-up Poiseuille, Taylor–Green).
 //! - [`math`]: `Vector<D>`, `Tensor<D>` (nalgebra, const generic dimension).
 //! - [`kernel`]: poly6, spiky, Müller viscosity and its Laplacian kernel, cubic B-spline,
 //!   Wendland C2, quintic spline — each with value, gradient, Laplacian and normalisation.
@@ -17,6 +18,7 @@
 //! - [`surface`]: implicit surface from particles, mean-curvature-flow smoothing, marching
 //!   squares and marching tetrahedra, SVG/PLY export.
 
+pub mod analytic;
 pub mod kernel;
 pub mod math;
 pub mod quadrature;
