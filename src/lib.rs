@@ -17,9 +17,13 @@
 //! - [`surface`]: implicit surface from particles, mean-curvature-flow smoothing, marching
 //!   squares and marching tetrahedra, SVG/PLY export.
 
+pub mod cli;
 pub mod kernel;
 pub mod math;
 pub mod quadrature;
+pub mod report;
 pub mod rng;
 pub mod smoothing;
+pub mod studies;
+pub mod study;
 pub mod surface;

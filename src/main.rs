@@ -1,27 +1,7 @@
-//! The `esph` command line. The study runner replaces this with `list` and `run`.
+//! The `esph` binary: see [`esph::cli`] for the commands and exit codes.
 
-use clap::{Parser, Subcommand};
+use clap::Parser;
 
-/// esph: SPH and ellipsoidal SPH, measured side by side.
-#[derive(Parser)]
-#[command(version, about)]
-struct Cli {
-    #[command(subcommand)]
-    command: Command,
-}
-
-#[derive(Subcommand)]
-enum Command {
-    /// List the kernels the workbench provides, with the dimensions each is defined in.
-    List,
-}
-
-fn main() {
-    match Cli::parse().command {
-        Command::List => {
-            for k in esph::kernel::KernelKind::ALL {
-                println!("{:<20} dimensions {:?}", k.name(), k.dimensions());
-            }
-        }
-    }
+fn main() -> std::process::ExitCode {
+    esph::cli::main_with(esph::cli::Cli::parse())
 }
