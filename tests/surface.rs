@@ -33,7 +33,11 @@ fn marching_squares_encloses_the_circle() {
     assert!(area > 0.0, "counter-clockwise around the inside");
     assert!((area / (PI * r * r) - 1.0).abs() < 5e-3, "area {area}");
     for p in &lines[0].points {
-        assert!((p.norm() - r).abs() < 1e-12 + 0.01 * dx, "vertex off the circle: {}", p.norm());
+        assert!(
+            (p.norm() - r).abs() < 1e-12 + 0.01 * dx,
+            "vertex off the circle: {}",
+            p.norm()
+        );
     }
 }
 
@@ -41,7 +45,11 @@ fn marching_squares_encloses_the_circle() {
 fn marching_squares_resolves_saddles_into_closed_loops() {
     // Two discs whose fields meet in saddle cells.
     let dx = 0.1;
-    let mut g = Grid::covering(&Vector::<2>::new(-2.0, -1.0), &Vector::<2>::new(2.0, 1.0), dx);
+    let mut g = Grid::covering(
+        &Vector::<2>::new(-2.0, -1.0),
+        &Vector::<2>::new(2.0, 1.0),
+        dx,
+    );
     for idx in 0..g.len() {
         let x = g.node(g.node_of(idx));
         let d1 = (x - Vector::<2>::new(-0.52, 0.0)).norm();
@@ -50,7 +58,10 @@ fn marching_squares_resolves_saddles_into_closed_loops() {
     }
     for level in [-0.02, 0.0, 0.02] {
         let lines = contours(&g, level);
-        assert!(lines.iter().all(|l| l.closed), "level {level}: every contour closes");
+        assert!(
+            lines.iter().all(|l| l.closed),
+            "level {level}: every contour closes"
+        );
         let area: f64 = lines.iter().map(|l| polygon_area(&l.points)).sum();
         assert!(area > 0.0);
     }
@@ -61,7 +72,10 @@ fn marching_tetrahedra_mesh_is_watertight_with_the_right_volume() {
     let (r, dx) = (1.0, 0.1);
     let mesh = iso_surface(&distance_field::<3>(r, dx), 0.0);
     assert!(mesh.triangles.len() > 1000);
-    assert!(mesh.boundary_edges().is_empty(), "edges not shared by two triangles");
+    assert!(
+        mesh.boundary_edges().is_empty(),
+        "edges not shared by two triangles"
+    );
     let v = mesh.volume();
     let exact = 4.0 / 3.0 * PI * r.powi(3);
     assert!((v / exact - 1.0).abs() < 0.01, "volume {v} vs {exact}");
@@ -69,12 +83,18 @@ fn marching_tetrahedra_mesh_is_watertight_with_the_right_volume() {
     mesh.write_ply(&mut ply).unwrap();
     let text = String::from_utf8(ply).unwrap();
     assert!(text.contains(&format!("element vertex {}", mesh.vertices.len())));
-    assert_eq!(text.lines().count(), 10 + mesh.vertices.len() + mesh.triangles.len());
+    assert_eq!(
+        text.lines().count(),
+        10 + mesh.vertices.len() + mesh.triangles.len()
+    );
 }
 
 /// Radius of the area-equivalent circle / volume-equivalent sphere of the extracted surface.
 fn radius_2d(g: &Grid<2>) -> f64 {
-    let a: f64 = contours(g, 0.0).iter().map(|l| polygon_area(&l.points)).sum();
+    let a: f64 = contours(g, 0.0)
+        .iter()
+        .map(|l| polygon_area(&l.points))
+        .sum();
     (a / PI).sqrt()
 }
 
@@ -87,7 +107,10 @@ fn mean_curvature_flow_shrinks_a_circle_as_the_exact_solution() {
     let r = radius_2d(&smooth(&g, beta, iterations));
     let exact = (r0 * r0 - 2.0 * beta * tau).sqrt();
     println!("circle: R = {r:.5}, exact {exact:.5}, τ = {tau:.4}");
-    assert!((r - exact).abs() < 0.1 * (r0 - exact) + 0.2 * dx, "R = {r}, exact {exact}");
+    assert!(
+        (r - exact).abs() < 0.1 * (r0 - exact) + 0.2 * dx,
+        "R = {r}, exact {exact}"
+    );
 }
 
 #[test]
@@ -100,7 +123,10 @@ fn mean_curvature_flow_shrinks_a_sphere_as_the_exact_solution() {
     let r = (v * 3.0 / (4.0 * PI)).cbrt();
     let exact = (r0 * r0 - 4.0 * beta * tau).sqrt();
     println!("sphere: R = {r:.5}, exact {exact:.5}, τ = {tau:.4}");
-    assert!((r - exact).abs() < 0.1 * (r0 - exact) + 0.2 * dx, "R = {r}, exact {exact}");
+    assert!(
+        (r - exact).abs() < 0.1 * (r0 - exact) + 0.2 * dx,
+        "R = {r}, exact {exact}"
+    );
 }
 
 #[test]
@@ -128,7 +154,13 @@ fn yu_turk_kernel_is_isotropic_inside_and_flat_at_the_surface() {
     let x = shape.sample::<2>(dx, 0.0, 1);
     let v = vec![Vector::<2>::zeros(); x.len()];
     let h = 3.0 * dx;
-    let yt = SurfaceKernel::YuTurk2013 { neighbourhood: 2.0, k_r: 4.0, k_n: 0.5, n_eps: 6, lambda: 0.9 };
+    let yt = SurfaceKernel::YuTurk2013 {
+        neighbourhood: 2.0,
+        k_r: 4.0,
+        k_n: 0.5,
+        n_eps: 6,
+        lambda: 0.9,
+    };
     let t = yt.transforms(&x, &v, h);
     let (centre_idx, edge_idx) = {
         let mut by_r: Vec<usize> = (0..x.len()).collect();
@@ -136,10 +168,16 @@ fn yu_turk_kernel_is_isotropic_inside_and_flat_at_the_surface() {
         (by_r[0], *by_r.last().unwrap())
     };
     let g_in = t[centre_idx].1 * h;
-    assert!((g_in - esph::math::Tensor::<2>::identity()).norm() < 0.1, "interior G·h = {g_in}");
+    assert!(
+        (g_in - esph::math::Tensor::<2>::identity()).norm() < 0.1,
+        "interior G·h = {g_in}"
+    );
     // At the rim the kernel is squeezed along the normal: G stretches the radial direction.
     let n = x[edge_idx] / x[edge_idx].norm();
     let tangent = Vector::<2>::new(-n[1], n[0]);
     let g_out = t[edge_idx].1;
-    assert!((g_out * n).norm() > 1.5 * (g_out * tangent).norm(), "rim G = {g_out}");
+    assert!(
+        (g_out * n).norm() > 1.5 * (g_out * tangent).norm(),
+        "rim G = {g_out}"
+    );
 }

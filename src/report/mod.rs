@@ -115,6 +115,17 @@ pub fn write_study(dir: &Path, r: &StudyReport<'_>) -> Result<(), String> {
         f.render_svg(&dir.join(format!("fig_{}.svg", f.name)))?;
         f.render_png(&dir.join(format!("fig_{}.png", f.name)))?;
     }
+    for (name, contents) in &r.summary.files {
+        let ok = !name.is_empty()
+            && !name.starts_with('.')
+            && name
+                .chars()
+                .all(|c| c.is_ascii_alphanumeric() || matches!(c, '_' | '-' | '.'));
+        if !ok {
+            return Err(format!("report file name `{name}` must be [A-Za-z0-9_.-]+"));
+        }
+        std::fs::write(dir.join(name), contents).map_err(|e| format!("{name}: {e}"))?;
+    }
     let md = markdown::report(r);
     std::fs::write(dir.join("report.md"), md).map_err(|e| format!("report.md: {e}"))
 }

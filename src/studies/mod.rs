@@ -7,10 +7,12 @@
 //!
 //! Entry points: [`registry`], [`find`].
 
+mod surface;
+
 use crate::study::Study;
 
 /// Every study, in the order `esph list` and `esph run all` use.
-pub static REGISTRY: &[&dyn Study] = &[];
+pub static REGISTRY: &[&dyn Study] = &[&surface::SurfaceStudy];
 
 /// Every registered study.
 pub fn registry() -> &'static [&'static dyn Study] {

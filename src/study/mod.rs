@@ -317,6 +317,9 @@ pub struct Summary {
     pub figures: Vec<Figure>,
     /// Markdown for the report's results section.
     pub markdown: String,
+    /// Extra files written beside the report (e.g. SVG contours, PLY meshes), as
+    /// (file name, contents); names are `[A-Za-z0-9_.-]+` and may be linked from `markdown`.
+    pub files: Vec<(String, String)>,
 }
 
 /// Progress handle passed to a running case: lets a long case say where it is.
