@@ -9,6 +9,7 @@
 
 pub mod gradient_accuracy;
 pub mod kernel_normalisation;
+pub mod surface;
 
 use crate::study::Study;
 
@@ -16,6 +17,7 @@ use crate::study::Study;
 pub static REGISTRY: &[&dyn Study] = &[
     &kernel_normalisation::KernelNormalisation,
     &gradient_accuracy::GradientAccuracy,
+    &surface::SurfaceStudy,
 ];
 
 /// Every registered study.
