@@ -17,6 +17,10 @@
 //! - [`rng`]: SplitMix64, a version-stable seeded generator.
 //! - [`surface`]: implicit surface from particles, mean-curvature-flow smoothing, marching
 //!   squares and marching tetrahedra, SVG/PLY export.
+//! - [`study`]: the study runner — TOML specs, profiles, sweeps, `--set` overrides, checks
+//!   and verdicts, least-squares fits; [`studies`]: the registry and one file per study.
+//! - [`report`]: markdown reports, CSV tables, figures (plotters, bundled font), the index.
+//! - [`cli`]: `esph list | run`.
 
 pub mod analytic;
 pub mod cli;

@@ -3,7 +3,8 @@
 //! - [`adaptive_gauss_kronrod`]: globally adaptive 7/15-point Gauss–Kronrod on an interval
 //!   (Piessens et al. 1983, QUADPACK's QAG), vector-valued, so one pass integrates all the
 //!   components of a moment.
-//! - [`integrate_ball`]: `∫ f(r) dV` over the ball `|r| < R` in `D` dimensions, in world polar
+//! - [`integrate_ball`]: `∫ f(r) dV` over the ball `|r| < R` (or any star-shaped region given
+//!   by its extent along each direction) in `D` dimensions, in world polar
 //!   (2D) or spherical (3D) coordinates: an adaptive radial integral along each direction, the
 //!   trapezoid rule in azimuth (spectrally accurate for smooth periodic integrands) and
 //!   Gauss–Legendre in `cos θ`. It evaluates `f` at world points only, so it is an independent
@@ -153,24 +154,25 @@ impl Default for BallQuadrature {
     }
 }
 
-/// `∫_{|r|<R} f(r) dV` in `D ∈ {1, 2, 3}` dimensions, in world coordinates.
+/// `∫ f(r) dV` over the star-shaped region `|r| < extent(r̂)` in `D ∈ {1, 2, 3}` dimensions,
+/// in world coordinates (a ball of radius `R`: `|_| R`). Ending each ray where a kernel's
+/// support ends keeps the adaptive rule from straddling the kink there.
 ///
 /// # Panics
 /// For `D` outside 1..=3.
 pub fn integrate_ball<const D: usize, const N: usize>(
     f: impl Fn(&Vector<D>) -> [f64; N],
-    radius: f64,
+    extent: impl Fn(&Vector<D>) -> f64,
     q: BallQuadrature,
 ) -> [f64; N] {
-    let directions = ball_directions::<D>(q);
     let mut total = [0.0; N];
-    for (dir, weight) in directions {
+    for (dir, weight) in ball_directions::<D>(q) {
         let radial = |s: f64| {
             let v = f(&(dir * s));
             let jac = s.powi(D as i32 - 1);
             v.map(|x| x * jac)
         };
-        let (val, _) = adaptive_gauss_kronrod(radial, 0.0, radius, q.radial_tol, 4000);
+        let (val, _) = adaptive_gauss_kronrod(radial, 0.0, extent(&dir), q.radial_tol, 4000);
         for (t, v) in total.iter_mut().zip(val) {
             *t += weight * v;
         }
@@ -178,8 +180,9 @@ pub fn integrate_ball<const D: usize, const N: usize>(
     total
 }
 
-/// Unit directions with their solid-angle weights.
-fn ball_directions<const D: usize>(q: BallQuadrature) -> Vec<(Vector<D>, f64)> {
+/// Unit directions with their solid-angle weights: ±1 (1D), the trapezoid rule in azimuth
+/// (2D), Gauss–Legendre in `cos θ` × trapezoid in azimuth (3D).
+pub fn ball_directions<const D: usize>(q: BallQuadrature) -> Vec<(Vector<D>, f64)> {
     let mut out = Vec::new();
     match D {
         1 => {

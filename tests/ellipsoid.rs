@@ -38,7 +38,7 @@ fn check_normalisation<const D: usize>() {
             let s = Ellipsoid::<D>::from_axes(a, &oblique::<D>());
             // Integrate W_i at world points over the ball of radius a·h that contains the
             // support; the transform under test is not used to change variables.
-            let [integral] = integrate_ball::<D, 1>(|r| [shaped_value(&k, &s, r)], a * H, q);
+            let [integral] = integrate_ball::<D, 1>(|r| [shaped_value(&k, &s, r)], |_| a * H, q);
             println!(
                 "{}D {:<16} a = {a}: ∫W_i − 1 = {:+.2e}",
                 D,

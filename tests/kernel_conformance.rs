@@ -90,7 +90,7 @@ fn check_gradient_moments<const D: usize>() {
                 v[12] = if first_ok { g.norm() } else { 0.0 };
                 v
             },
-            H,
+            |_| H,
             q,
         );
         let scale = out[12];

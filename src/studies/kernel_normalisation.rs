@@ -26,7 +26,7 @@
 
 use crate::kernel::{Kernel, KernelKind, Normalisation};
 use crate::math::Vector;
-use crate::quadrature::{BallQuadrature, adaptive_gauss_kronrod, gauss_legendre};
+use crate::quadrature::{BallQuadrature, integrate_ball};
 use crate::report::plot::{Axis, Curve, Figure};
 use crate::smoothing::{Ellipsoid, Isotropic, KernelShape, shaped_gradient, shaped_value};
 use crate::study::{
@@ -169,42 +169,6 @@ fn axis<const D: usize>(deg: f64) -> Vector<D> {
     v
 }
 
-/// Unit directions with solid-angle weights: ±1 (1D), trapezoid in azimuth (2D), and
-/// Gauss–Legendre in cos θ × trapezoid in azimuth (3D), as `quadrature::integrate_ball`.
-fn directions<const D: usize>(q: BallQuadrature) -> Vec<(Vector<D>, f64)> {
-    let mut out = Vec::new();
-    let w_phi = 2.0 * std::f64::consts::PI / q.azimuths as f64;
-    let mut push = |x: [f64; 3], w: f64| {
-        let mut v = Vector::<D>::zeros();
-        for d in 0..D {
-            v[d] = x[d];
-        }
-        out.push((v, w));
-    };
-    match D {
-        1 => {
-            push([1.0, 0.0, 0.0], 1.0);
-            push([-1.0, 0.0, 0.0], 1.0);
-        }
-        2 => {
-            for k in 0..q.azimuths {
-                let phi = w_phi * (k as f64 + 0.5);
-                push([phi.cos(), phi.sin(), 0.0], w_phi);
-            }
-        }
-        _ => {
-            for (mu, w_mu) in gauss_legendre(q.polar) {
-                let s = (1.0 - mu * mu).sqrt();
-                for k in 0..q.azimuths {
-                    let phi = w_phi * (k as f64 + 0.5);
-                    push([s * phi.cos(), s * phi.sin(), mu], w_mu * w_phi);
-                }
-            }
-        }
-    }
-    out
-}
-
 /// (norm, ∫∇W components, ∫ r⊗∇W components) in fixed slots: [0], [1..4], [4..13].
 ///
 /// Each ray is integrated only up to where it leaves the support (`q = h`, at
@@ -231,16 +195,7 @@ fn moments<const D: usize, K: Kernel<D>, S: KernelShape<D>>(
         }
         out
     };
-    let mut total = [0.0; 13];
-    for (dir, weight) in directions::<D>(q) {
-        let end = k.support() / s.q2(&dir).sqrt();
-        let radial = |t: f64| integrand(&(dir * t)).map(|x| x * t.powi(D as i32 - 1));
-        let (val, _) = adaptive_gauss_kronrod(radial, 0.0, end, q.radial_tol, 4000);
-        for n in 0..13 {
-            total[n] += weight * val[n];
-        }
-    }
-    total
+    integrate_ball(integrand, |dir| k.support() / s.q2(dir).sqrt(), q)
 }
 
 fn quadrature_case<const D: usize>(p: &Params, out: &mut CaseOutput) -> Result<(), String> {
