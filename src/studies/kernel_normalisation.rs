@@ -6,7 +6,7 @@
 //! - `quadrature`: for each kernel, dimension, long semi-axis factor `a` and axis orientation,
 //!   the continuum moments by ray quadrature in world coordinates (adaptive Gauss–Kronrod
 //!   along each ray up to the support boundary, the angular rules of
-//!   [`integrate_ball`](crate::quadrature::integrate_ball)), so the ellipsoidal transform is
+//!   [`integrate_ball`]), so the ellipsoidal transform is
 //!   checked, not restated:
 //!   `norm_error` = `∫W dV − 1` (for the Laplacian kernel, `∫L(q) q² dV / 2D − 1`, its
 //!   normalisation), `grad_error` = `h·max_k |∫∂_k W dV|` (zero by symmetry), and
