@@ -1,19 +1,33 @@
-//! The `esph` command line: `esph list` and `esph run <id>…|all [--profile quick|full]
-//! [--out DIR] [--jobs N] [--set key.path=value]…`.
+//! The `esph` command line:
 //!
-//! Exit status: 0 when every check of every study passes, 1 when a check fails or a case
-//! errs, 2 for bad usage or bad input (a malformed spec, an unknown key, a bad `--set`). All
-//! specs are loaded, resolved and validated before any study runs, so bad input never leaves
-//! a partial set of reports behind.
+//! - `esph list`
+//! - `esph run <id>…|all [--profile quick|full] [--out DIR] [--jobs N] [--set key.path=value]…`
+//!   runs studies, then rewrites `DIR/summary/` and `DIR/index.md` from every report on disk;
+//! - `esph report [--reports DIR]` rewrites the summary and the index without running;
+//! - `esph baseline diff [id…] [--profile P] [--reports DIR]` compares reports with
+//!   `tests/baselines/<id>.<P>.csv` (see [`crate::study::baseline`]); without ids, every study
+//!   with `[[baselines]]` entries or a baseline file;
+//! - `esph baseline accept [id…] [--profile P]` promotes pending `.new` files (without ids:
+//!   every pending file of the profile).
+//!
+//! Exit status: 0 when every check of every study passes (`run`), or no metric regressed or
+//! went missing (`baseline diff`); 1 when a check fails, a case errs, or a baseline metric
+//! regressed or is missing; 2 for bad usage or bad input (a malformed spec, an unknown key, a
+//! bad `--set`, a report of the wrong profile, `baseline accept` with `CI` set). All specs are
+//! loaded, resolved and validated before any study runs, so bad input never leaves a partial
+//! set of reports behind.
 //!
 //! Entry points: [`Cli`], [`main_with`].
 
 use crate::report::index::write_index;
+use crate::report::{fmt_num, fmt_sig};
 use crate::studies;
+use crate::study::baseline::{self, BASELINE_DIR, PendingFile, Status, StudyDiff};
 use crate::study::overrides::Override;
 use crate::study::runner::{RunError, project_dir, run_study, validate_cases};
 use crate::study::spec::{ResolvedSpec, StudySpec};
 use crate::study::{InputError, Study};
+use crate::summary::{SUMMARY_SPEC, SummarySpec, write_summary};
 use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::path::{Path, PathBuf};
@@ -51,6 +65,43 @@ pub enum Command {
         /// `sweep.<group>.<key>=[…]`. Repeatable; applies to every study run.
         #[arg(long = "set", value_name = "KEY=VALUE", value_parser = Override::parse)]
         set: Vec<Override>,
+    },
+    /// Rewrite the cross-study summary and the index from the reports on disk.
+    Report {
+        /// Reports directory.
+        #[arg(long, default_value = "reports")]
+        reports: PathBuf,
+    },
+    /// Accuracy baselines: compare reports with accepted numbers, or accept pending ones.
+    Baseline {
+        /// What to do.
+        #[command(subcommand)]
+        action: BaselineCommand,
+    },
+}
+
+/// `esph baseline …`.
+#[derive(Subcommand, Debug)]
+pub enum BaselineCommand {
+    /// Compare the latest reports with tests/baselines/<study>.<profile>.csv; a difference
+    /// writes <file>.new (not when CI is set).
+    Diff {
+        /// Study ids (default: every study with [[baselines]] or a baseline file).
+        studies: Vec<String>,
+        /// Profile of the baseline (the reports must be of this profile).
+        #[arg(long, default_value = "quick")]
+        profile: String,
+        /// Reports directory.
+        #[arg(long, default_value = "reports")]
+        reports: PathBuf,
+    },
+    /// Promote pending <file>.new baselines (refused when CI is set).
+    Accept {
+        /// Study ids (default: every pending file of the profile).
+        studies: Vec<String>,
+        /// Profile of the baseline.
+        #[arg(long, default_value = "quick")]
+        profile: String,
     },
 }
 
@@ -93,32 +144,43 @@ fn progress_bar() -> ProgressBar {
     bar
 }
 
-/// Resolves and validates every requested study; any error is bad input (exit 2).
+/// A study with its resolved, validated spec.
+type Prepared = (&'static dyn Study, ResolvedSpec);
+
+/// The registered studies named by `ids`; an unknown id is a usage error.
+fn find_studies(ids: &[String], all_allowed: bool) -> Result<Vec<&'static dyn Study>, String> {
+    let registry = studies::registry();
+    ids.iter()
+        .map(|id| {
+            studies::find(id).ok_or_else(|| {
+                let known: Vec<_> = registry.iter().map(|s| s.id()).collect();
+                format!(
+                    "unknown study `{id}`; known: {}{}",
+                    known.join(", "),
+                    if all_allowed { ", or `all`" } else { "" }
+                )
+            })
+        })
+        .collect()
+}
+
+/// Resolves and validates every requested study and the summary spec; any error is bad
+/// input (exit 2).
 fn prepare(
     project: &Path,
     ids: &[String],
     profile: &str,
     set: &[Override],
-) -> Result<Vec<(&'static dyn Study, ResolvedSpec)>, String> {
-    let registry = studies::registry();
+) -> Result<(Vec<Prepared>, SummarySpec), String> {
     let chosen: Vec<&'static dyn Study> = if ids.iter().any(|i| i == "all") {
         if ids.len() > 1 {
             return Err("`all` cannot be combined with study ids".into());
         }
-        registry.to_vec()
+        studies::registry().to_vec()
     } else {
-        ids.iter()
-            .map(|id| {
-                studies::find(id).ok_or_else(|| {
-                    let known: Vec<_> = registry.iter().map(|s| s.id()).collect();
-                    format!(
-                        "unknown study `{id}`; known: {}, or `all`",
-                        known.join(", ")
-                    )
-                })
-            })
-            .collect::<Result<_, _>>()?
+        find_studies(ids, true)?
     };
+    let summary = SummarySpec::load(&project.join(SUMMARY_SPEC)).map_err(|e| e.to_string())?;
     let mut out = Vec::new();
     for s in chosen {
         let spec = load_spec(project, s.id()).map_err(|e| e.to_string())?;
@@ -128,12 +190,12 @@ fn prepare(
         validate_cases(s, &resolved).map_err(|e| e.to_string())?;
         out.push((s, resolved));
     }
-    Ok(out)
+    Ok((out, summary))
 }
 
 fn run(ids: &[String], profile: &str, out: &Path, set: &[Override]) -> ExitCode {
     let project = project_dir();
-    let prepared = match prepare(&project, ids, profile, set) {
+    let (prepared, summary) = match prepare(&project, ids, profile, set) {
         Ok(p) => p,
         Err(e) => {
             eprintln!("error: {e}");
@@ -179,17 +241,7 @@ fn run(ids: &[String], profile: &str, out: &Path, set: &[Override]) -> ExitCode 
             }
         }
     }
-    let index: Vec<(&str, String)> = studies::registry()
-        .iter()
-        .map(|s| {
-            let q = load_spec(&project, s.id())
-                .map(|sp| sp.question)
-                .unwrap_or_default();
-            (s.id(), q)
-        })
-        .collect();
-    let index: Vec<(&str, &str)> = index.iter().map(|(i, q)| (*i, q.as_str())).collect();
-    if let Err(e) = write_index(out, &index) {
+    if let Err(e) = write_rollups(&project, &summary, out) {
         eprintln!("error: {e}");
         failed = true;
     }
@@ -200,10 +252,227 @@ fn run(ids: &[String], profile: &str, out: &Path, set: &[Override]) -> ExitCode 
     }
 }
 
+/// Rewrites `out/summary/` and then `out/index.md` (which links the summary) from the reports
+/// on disk.
+fn write_rollups(project: &Path, summary: &SummarySpec, out: &Path) -> Result<(), String> {
+    let ids: Vec<&str> = studies::registry().iter().map(|s| s.id()).collect();
+    let result = write_summary(summary, &ids, out)?;
+    println!(
+        "summary: {} -> {}",
+        result
+            .claims
+            .iter()
+            .map(|c| format!("{} {}", c.id, c.verdict))
+            .collect::<Vec<_>>()
+            .join(", "),
+        result.dir.join("report.md").display()
+    );
+    let index: Vec<(&str, String)> = studies::registry()
+        .iter()
+        .map(|s| {
+            let q = load_spec(project, s.id())
+                .map(|sp| sp.question)
+                .unwrap_or_default();
+            (s.id(), q)
+        })
+        .collect();
+    let index: Vec<(&str, &str)> = index.iter().map(|(i, q)| (*i, q.as_str())).collect();
+    write_index(out, &index)
+}
+
+fn report(reports: &Path) -> ExitCode {
+    let project = project_dir();
+    let summary = match SummarySpec::load(&project.join(SUMMARY_SPEC)) {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    if !reports.is_dir() {
+        eprintln!(
+            "error: {}: no reports directory; `esph run all` writes it",
+            reports.display()
+        );
+        return ExitCode::from(2);
+    }
+    match write_rollups(&project, &summary, reports) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(1)
+        }
+    }
+}
+
+fn print_diff(d: &StudyDiff, profile: &str) {
+    println!(
+        "{} [{profile}] vs {}{}",
+        d.study,
+        d.baseline_file.display(),
+        if d.baseline_exists {
+            ""
+        } else {
+            " (no baseline yet)"
+        }
+    );
+    for r in &d.diff.rows {
+        let num = |v: Option<f64>| v.map(fmt_num).unwrap_or_else(|| "—".into());
+        let detail = match r.status {
+            Status::New => format!("{} (not in the baseline)", num(r.current)),
+            Status::Missing => format!(
+                "baseline {} ({})",
+                num(r.baseline),
+                r.note.as_deref().unwrap_or("")
+            ),
+            _ => format!(
+                "{} (baseline {}, tolerance {}){}",
+                num(r.current),
+                num(r.baseline),
+                r.tolerance.map(|t| fmt_sig(t, 2)).unwrap_or_default(),
+                r.note
+                    .as_ref()
+                    .map(|n| format!("; {n}"))
+                    .unwrap_or_default()
+            ),
+        };
+        println!("  {:<10} {} [{}]: {detail}", r.status, r.metric, r.case);
+    }
+    let counts: Vec<String> = Status::ALL
+        .iter()
+        .map(|s| format!("{} {s}", d.diff.count(*s)))
+        .collect();
+    println!("  {}", counts.join(", "));
+    let improved = d.diff.count(Status::Improved);
+    if improved > 0 {
+        println!(
+            "  {improved} improved: review, then `esph baseline accept {} --profile {profile}` to              lock the improvement in",
+            d.study
+        );
+    }
+    match &d.pending {
+        PendingFile::Written(p) => println!(
+            "  wrote {}: review it, then `esph baseline accept {} --profile {profile}`",
+            p.display(),
+            d.study
+        ),
+        PendingFile::SkippedInCi(p) => {
+            println!("  CI is set: not writing {}", p.display())
+        }
+        PendingFile::RemovedStale(p) => println!("  removed stale {}", p.display()),
+        PendingFile::None => {}
+    }
+}
+
+fn baseline_diff(ids: &[String], profile: &str, reports: &Path) -> ExitCode {
+    let project = project_dir();
+    let dir = project.join(BASELINE_DIR);
+    let chosen = match find_studies(ids, false) {
+        Ok(c) => c,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    let mut specs = Vec::new();
+    let candidates = if ids.is_empty() {
+        studies::registry().to_vec()
+    } else {
+        chosen
+    };
+    for s in candidates {
+        let spec = match load_spec(&project, s.id()) {
+            Ok(spec) => spec,
+            Err(e) => {
+                eprintln!("error: {e}");
+                return ExitCode::from(2);
+            }
+        };
+        let has_file = baseline::baseline_path(&dir, s.id(), profile).exists();
+        if spec.baselines.is_empty() && !has_file {
+            if !ids.is_empty() {
+                eprintln!(
+                    "error: {}: no [[baselines]] entries and no {}: nothing to compare",
+                    spec.file.display(),
+                    baseline::baseline_path(&dir, s.id(), profile).display()
+                );
+                return ExitCode::from(2);
+            }
+            continue;
+        }
+        specs.push(spec);
+    }
+    let ci = baseline::in_ci();
+    let mut failed = false;
+    for spec in &specs {
+        match baseline::diff_study(spec, reports, &dir, profile, ci) {
+            Ok(d) => {
+                print_diff(&d, profile);
+                failed |= d.diff.failed();
+            }
+            Err(e) => {
+                eprintln!("error: {e}");
+                return ExitCode::from(2);
+            }
+        }
+    }
+    if failed {
+        println!("baseline: regressed or missing metrics (exit status 1)");
+        ExitCode::from(1)
+    } else {
+        ExitCode::SUCCESS
+    }
+}
+
+fn baseline_accept(ids: &[String], profile: &str) -> ExitCode {
+    let dir = project_dir().join(BASELINE_DIR);
+    if let Err(e) = find_studies(ids, false) {
+        eprintln!("error: {e}");
+        return ExitCode::from(2);
+    }
+    if baseline::in_ci() {
+        eprintln!(
+            "error: the CI environment variable is set: `baseline accept` writes nothing in CI"
+        );
+        return ExitCode::from(2);
+    }
+    let targets = if ids.is_empty() {
+        baseline::pending_studies(&dir, profile)
+    } else {
+        ids.to_vec()
+    };
+    if targets.is_empty() {
+        println!(
+            "nothing to accept: no {}/*.{profile}.csv.new",
+            dir.display()
+        );
+        return ExitCode::SUCCESS;
+    }
+    for id in &targets {
+        match baseline::accept(&dir, id, profile, baseline::in_ci()) {
+            Ok(p) => println!("accepted {}", p.display()),
+            Err(e) => {
+                eprintln!("error: {e}");
+                return ExitCode::from(2);
+            }
+        }
+    }
+    ExitCode::SUCCESS
+}
+
 /// Runs the parsed command line.
 pub fn main_with(cli: Cli) -> ExitCode {
     match cli.command {
         Command::List => list(&project_dir()),
+        Command::Report { reports } => report(&reports),
+        Command::Baseline { action } => match action {
+            BaselineCommand::Diff {
+                studies,
+                profile,
+                reports,
+            } => baseline_diff(&studies, &profile, &reports),
+            BaselineCommand::Accept { studies, profile } => baseline_accept(&studies, &profile),
+        },
         Command::Run {
             studies,
             profile,

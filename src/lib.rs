@@ -18,9 +18,12 @@
 //! - [`surface`]: implicit surface from particles, mean-curvature-flow smoothing, marching
 //!   squares and marching tetrahedra, SVG/PLY export.
 //! - [`study`]: the study runner — TOML specs, profiles, sweeps, `--set` overrides, checks
-//!   and verdicts, least-squares fits; [`studies`]: the registry and one file per study.
+//!   and verdicts, least-squares fits, accuracy baselines; [`studies`]: the registry and one
+//!   file per study.
 //! - [`report`]: markdown reports, CSV tables, figures (plotters, bundled font), the index.
-//! - [`cli`]: `esph list | run`.
+//! - [`summary`]: across studies — accuracy versus cost with Pareto fronts, eSPH/SPH cost
+//!   ratios, and the claims table, all driven by `studies/summary.toml`.
+//! - [`cli`]: `esph list | run | report | baseline diff | baseline accept`.
 
 pub mod analytic;
 pub mod cli;
@@ -32,4 +35,5 @@ pub mod rng;
 pub mod smoothing;
 pub mod studies;
 pub mod study;
+pub mod summary;
 pub mod surface;

@@ -1,7 +1,9 @@
-//! CSV writers for `metrics.csv`, `checks.csv` and `series_<name>.csv` (the csv crate does
-//! the quoting; numbers are written by [`fmt_num`] so they round-trip).
+//! CSV writers and readers for `metrics.csv`, `checks.csv`, `provenance.csv` and
+//! `series_<name>.csv` (the csv crate does the quoting; numbers are written by [`fmt_num`] so
+//! they round-trip, and read back bit for bit).
 //!
-//! Entry points: [`write_metrics`], [`write_checks`], [`write_series`], [`read_checks`].
+//! Entry points: [`write_metrics`], [`read_metrics`], [`write_checks`], [`read_checks`],
+//! [`write_provenance`], [`read_provenance`], [`write_series`].
 
 use super::fmt_num;
 use crate::study::check::CheckRow;
@@ -26,6 +28,59 @@ pub fn write_metrics(path: &Path, metrics: &[Metric]) -> Result<(), String> {
             .map_err(e)?;
     }
     finish(w, path)
+}
+
+/// Reads a `metrics.csv` written by [`write_metrics`] (header `case,metric,value`).
+pub fn read_metrics(path: &Path) -> Result<Vec<Metric>, String> {
+    let at = |e: &dyn std::fmt::Display| format!("{}: {e}", path.display());
+    let mut r = csv::Reader::from_path(path).map_err(|e| at(&e))?;
+    let headers = r.headers().map_err(|e| at(&e))?.clone();
+    if headers.iter().collect::<Vec<_>>() != ["case", "metric", "value"] {
+        return Err(at(&format!(
+            "header is `{}`, expected `case,metric,value`",
+            headers.iter().collect::<Vec<_>>().join(",")
+        )));
+    }
+    let mut out = Vec::new();
+    for (i, rec) in r.records().enumerate() {
+        let rec = rec.map_err(|e| at(&e))?;
+        let value = rec[2]
+            .parse::<f64>()
+            .map_err(|e| at(&format!("line {}: value `{}`: {e}", i + 2, &rec[2])))?;
+        out.push(Metric {
+            case: rec[0].to_string(),
+            name: rec[1].to_string(),
+            value,
+        });
+    }
+    Ok(out)
+}
+
+/// `key,value` rows: how a report was produced, for tools that must not parse `report.md`
+/// (the baseline diff checks the profile and overrides; the summary shows the revision).
+pub fn write_provenance(path: &Path, rows: &[(&str, String)]) -> Result<(), String> {
+    let mut w = writer(path)?;
+    let e = |e: csv::Error| format!("{}: {e}", path.display());
+    w.write_record(["key", "value"]).map_err(e)?;
+    for (k, v) in rows {
+        w.write_record([*k, v.as_str()]).map_err(e)?;
+    }
+    finish(w, path)
+}
+
+/// Reads a `provenance.csv` into `(key, value)` pairs.
+pub fn read_provenance(path: &Path) -> Result<Vec<(String, String)>, String> {
+    let at = |e: &dyn std::fmt::Display| format!("{}: {e}", path.display());
+    let mut r = csv::Reader::from_path(path).map_err(|e| at(&e))?;
+    let mut out = Vec::new();
+    for rec in r.records() {
+        let rec = rec.map_err(|e| at(&e))?;
+        if rec.len() != 2 {
+            return Err(at(&"expected `key,value` rows"));
+        }
+        out.push((rec[0].to_string(), rec[1].to_string()));
+    }
+    Ok(out)
 }
 
 /// `check,case,value,rule,target,verdict,reference`.

@@ -1,5 +1,6 @@
 //! `DIR/index.md`: every registered study, its question, its checks summary (read back from
-//! the `checks.csv` on disk, so the index also covers studies run earlier) and a link.
+//! the `checks.csv` on disk, so the index also covers studies run earlier) and a link; then
+//! the cross-study summary with its claim verdict counts (from `DIR/summary/claims.csv`).
 //!
 //! Entry point: [`write_index`].
 
@@ -29,6 +30,16 @@ pub fn write_index(dir: &Path, studies: &[(&str, &str)]) -> Result<(), String> {
             md,
             "| `{id}` | {} | {status} | {link} |",
             question.replace('|', "\\|")
+        );
+    }
+    let claims = dir.join(crate::summary::SUMMARY_DIR).join("claims.csv");
+    if claims.exists() {
+        let (s, n, i) = crate::summary::claims::read_counts(&claims)?;
+        let _ = writeln!(
+            md,
+            "\n## Across studies\n\n[Summary](summary/report.md): accuracy versus cost with \
+             Pareto fronts, eSPH/SPH cost ratios, and the claims table — {s} supported, {n} not \
+             supported, {i} inconclusive."
         );
     }
     let tmp = dir.join(format!(".index.md.tmp-{}", std::process::id()));

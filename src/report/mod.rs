@@ -3,9 +3,9 @@
 //! For each study, `DIR/<id>/` holds `report.md` (question, set-up, methods, checks with
 //! verdicts and references, results, figures, provenance, resolved parameters),
 //! `metrics.csv` (`case,metric,value`), `checks.csv`
-//! (`check,case,value,rule,target,verdict,reference`), `series_<name>.csv` (`case,<columns
-//! with units>`) and `fig_<name>.svg` / `.png`; `DIR/index.md` lists every study with its
-//! checks summary. The formats are described for users in `reports/README.md`.
+//! (`check,case,value,rule,target,verdict,reference`), `provenance.csv` (`key,value`: revision,
+//! profile, spec hash, overrides), `series_<name>.csv` (`case,<columns with units>`) and
+//! `fig_<name>.svg` / `.png`; `DIR/index.md` lists every study with its checks summary. The formats are described for users in `reports/README.md`.
 //!
 //! Entry points: [`write_study`] (all files of one study into a directory), [`index::write_index`],
 //! [`plot::Figure`], [`Provenance`], [`fmt_num`], [`fmt_sig`].
@@ -119,10 +119,27 @@ pub fn merged_series(outputs: &[CaseOutput], summary: &Summary) -> Result<Vec<Se
     Ok(merged)
 }
 
+/// The rows of `provenance.csv`: the same facts as the report's provenance table.
+fn provenance_rows(r: &StudyReport<'_>) -> Vec<(&'static str, String)> {
+    let p = r.provenance;
+    vec![
+        ("study", r.spec.id.clone()),
+        ("profile", r.spec.profile.clone()),
+        ("overrides", r.spec.overrides.join("; ")),
+        ("spec_hash", r.spec.hash.clone()),
+        ("git_revision", p.git_revision.clone()),
+        ("version", p.version.clone()),
+        ("date_utc", p.date_utc.clone()),
+        ("threads", p.threads.to_string()),
+        ("wall_s", fmt_num(p.wall_s)),
+    ]
+}
+
 /// Writes every file of one study report into `dir` (which must exist and be empty).
 pub fn write_study(dir: &Path, r: &StudyReport<'_>) -> Result<(), String> {
     csv_out::write_metrics(&dir.join("metrics.csv"), r.metrics)?;
     csv_out::write_checks(&dir.join("checks.csv"), r.checks)?;
+    csv_out::write_provenance(&dir.join("provenance.csv"), &provenance_rows(r))?;
     for s in merged_series(r.outputs, r.summary)? {
         csv_out::write_series(&dir.join(format!("series_{}.csv", s.name)), &s)?;
     }

@@ -6,7 +6,7 @@
 //! a rule. A check that selects nothing **fails** with a message saying so: a check must be
 //! able to fail, and a typo in a selector must not pass silently. NaN fails every rule.
 //!
-//! Entry points: [`CheckSpec`], [`evaluate`], [`CheckRow`].
+//! Entry points: [`CheckSpec`], [`evaluate`], [`CheckRow`], [`aggregate`], [`case_matches`].
 
 use super::Metric;
 use serde::{Deserialize, Serialize};
@@ -36,6 +36,19 @@ impl Rule {
     fn needs_tolerance(self) -> bool {
         matches!(self, Rule::Within | Rule::RelWithin)
     }
+
+    /// Whether `v` satisfies the rule (NaN never does); `tolerance` is used by `within` and
+    /// `rel_within` only.
+    pub fn holds(self, v: f64, target: f64, tolerance: f64) -> bool {
+        !v.is_nan()
+            && match self {
+                Rule::Le => v <= target,
+                Rule::Ge => v >= target,
+                Rule::AbsLe => v.abs() <= target,
+                Rule::Within => (v - target).abs() <= tolerance,
+                Rule::RelWithin => (v - target).abs() <= tolerance * target.abs(),
+            }
+    }
 }
 
 /// How the selected values are combined before the rule applies.
@@ -53,6 +66,8 @@ pub enum Aggregate {
     MaxAbs,
     /// Arithmetic mean.
     Mean,
+    /// Sum (e.g. a total cost over resolutions).
+    Sum,
 }
 
 /// One `[[checks]]` entry.
@@ -117,16 +132,8 @@ impl CheckSpec {
     }
 
     fn passes(&self, v: f64) -> bool {
-        let tol = self.tolerance.unwrap_or(0.0);
-        let t = self.target;
-        !v.is_nan()
-            && match self.rule {
-                Rule::Le => v <= t,
-                Rule::Ge => v >= t,
-                Rule::AbsLe => v.abs() <= t,
-                Rule::Within => (v - t).abs() <= tol,
-                Rule::RelWithin => (v - t).abs() <= tol * t.abs(),
-            }
+        self.rule
+            .holds(v, self.target, self.tolerance.unwrap_or(0.0))
     }
 }
 
@@ -238,7 +245,6 @@ pub fn evaluate(checks: &[CheckSpec], metrics: &[Metric]) -> Vec<CheckRow> {
             ));
             continue;
         }
-        let values = selected.iter().map(|m| m.value);
         let agg = match c.aggregate {
             Aggregate::Each => {
                 for m in &selected {
@@ -251,13 +257,7 @@ pub fn evaluate(checks: &[CheckSpec], metrics: &[Metric]) -> Vec<CheckRow> {
                 }
                 continue;
             }
-            Aggregate::Max => fold_nan(values, f64::max),
-            Aggregate::Min => fold_nan(values, f64::min),
-            Aggregate::MaxAbs => fold_nan(values.map(f64::abs), f64::max),
-            Aggregate::Mean => {
-                let n = selected.len() as f64;
-                selected.iter().map(|m| m.value).sum::<f64>() / n
-            }
+            a => aggregate(a, selected.iter().map(|m| m.value)),
         };
         rows.push(row(
             c.name.clone(),
@@ -273,13 +273,31 @@ pub fn evaluate(checks: &[CheckSpec], metrics: &[Metric]) -> Vec<CheckRow> {
     rows
 }
 
-fn agg_name(a: Aggregate) -> &'static str {
+/// Combines values by `a` (NaN propagates; no values give NaN). [`Aggregate::Each`] has no
+/// single value: it yields NaN here (callers handle it row by row).
+pub fn aggregate(a: Aggregate, values: impl Iterator<Item = f64>) -> f64 {
+    match a {
+        Aggregate::Each => f64::NAN,
+        Aggregate::Max => fold_nan(values, f64::max),
+        Aggregate::Min => fold_nan(values, f64::min),
+        Aggregate::MaxAbs => fold_nan(values.map(f64::abs), f64::max),
+        Aggregate::Mean => {
+            let (sum, n) = values.fold((0.0, 0usize), |(s, n), v| (s + v, n + 1));
+            if n == 0 { f64::NAN } else { sum / n as f64 }
+        }
+        Aggregate::Sum => values.sum(),
+    }
+}
+
+/// The aggregate's name as written in check rows and the summary (`max_abs`).
+pub fn agg_name(a: Aggregate) -> &'static str {
     match a {
         Aggregate::Each => "each",
         Aggregate::Max => "max",
         Aggregate::Min => "min",
         Aggregate::MaxAbs => "max_abs",
         Aggregate::Mean => "mean",
+        Aggregate::Sum => "sum",
     }
 }
 

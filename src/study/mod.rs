@@ -9,7 +9,13 @@
 //! Entry points: [`Study`] (the trait a study implements), [`spec::StudySpec::load`] and
 //! [`spec::StudySpec::resolve`] (parse, apply a profile and `--set` overrides, expand sweeps
 //! into [`Case`]s), [`runner::run_study`] (run cases in parallel, summarise, evaluate checks,
-//! write the report atomically), [`fit`] (least-squares slope with a confidence interval).
+//! write the report atomically), [`fit`] (least-squares slope with a confidence interval),
+//! [`baseline`] (regression gate against our own accepted numbers).
+//!
+//! Two verdicts, kept apart: a **check** compares a metric with a reference (analytic or
+//! published) under a physical tolerance and says pass/fail; a **baseline** compares it with
+//! the number we accepted last time under a tight tolerance and says unchanged / improved /
+//! regressed. They live in different TOML tables, files and commands.
 //!
 //! # Study file schema
 //!
@@ -45,17 +51,26 @@
 //! name = "partition_of_unity"
 //! metric = "int_w_minus_1"    # `*` wildcards allowed
 //! cases = "group=quadrature;kernel=poly6"   # `key=glob` conditions on the case label
-//! aggregate = "max_abs"       # each | max | min | max_abs | mean (default each)
+//! aggregate = "max_abs"       # each | max | min | max_abs | mean | sum (default each)
 //! rule = "abs<="              # <= | >= | abs<= | within | rel_within
 //! target = 1e-8
 //! tolerance = 0.1             # only for within / rel_within
 //! why = "Gauss–Kronrod is converged to 1e-12; anything larger is a wrong constant."
 //! reference = "analytic: ∫W dV = 1"         # a [[references]] id, or "analytic: …"
+//!
+//! [[baselines]]               # regression gate, see baseline::BaselineSpec (optional)
+//! metric = "l2.corrected.sincos"
+//! cases = "group=convergence"
+//! direction = "lower"         # lower | higher is better
+//! abs_tol = 1e-15
+//! rel_tol = 1e-9
+//! why = "Why this metric is gated and why these tolerances."
 //! ```
 //!
 //! Every sweep group yields cases labelled `group=<g>;key=value;key=value` in the order the
 //! file lists the keys; that label is the `case` column of every CSV the runner writes.
 
+pub mod baseline;
 pub mod check;
 pub mod fit;
 pub mod overrides;

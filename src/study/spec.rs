@@ -2,13 +2,15 @@
 //!
 //! The schema is documented in [the module above](super). [`StudySpec::load`] parses a file
 //! and validates everything that can be checked without running (unknown top-level keys,
-//! sweep keys against parameters, profile overrides, check rules, reference ids);
+//! sweep keys against parameters, profile overrides, check rules, reference ids, baseline
+//! entries);
 //! [`StudySpec::resolve`] applies a profile and `--set` overrides and expands the sweeps into
 //! cases. The resolved spec has a canonical text (sorted keys) and its FNV-1a hash, the
 //! provenance fingerprint printed in each report.
 //!
 //! Entry points: [`StudySpec`], [`ResolvedSpec`], [`Reference`], [`fnv1a`].
 
+use super::baseline::BaselineSpec;
 use super::check::CheckSpec;
 use super::overrides::{Override, conform, flatten, locate, lookup, set_leaf};
 use super::sweep::{SweepGroup, expand, sweep_values};
@@ -75,6 +77,8 @@ struct RawSpec {
     references: Vec<Reference>,
     #[serde(default)]
     checks: Vec<CheckSpec>,
+    #[serde(default)]
+    baselines: Vec<BaselineSpec>,
 }
 
 /// A parsed, validated study file.
@@ -100,6 +104,8 @@ pub struct StudySpec {
     pub references: Vec<Reference>,
     /// Checks.
     pub checks: Vec<CheckSpec>,
+    /// Metrics gated against `tests/baselines/` (see [`super::baseline`]).
+    pub baselines: Vec<BaselineSpec>,
 }
 
 /// A spec with one profile and the overrides applied, expanded into cases.
@@ -172,6 +178,7 @@ impl StudySpec {
             profiles: raw.profiles,
             references: raw.references,
             checks: raw.checks,
+            baselines: raw.baselines,
         };
         for p in REQUIRED_PROFILES {
             if !spec.profiles.contains_key(p) {
@@ -196,6 +203,10 @@ impl StudySpec {
                     ),
                 ));
             }
+        }
+        for (i, b) in spec.baselines.iter().enumerate() {
+            b.validate()
+                .map_err(|m| InputError::key(path, format!("baselines[{i}] ({})", b.metric), m))?;
         }
         for name in spec.profiles.keys() {
             spec.resolve(name, &[], Path::new("reference"))?;

@@ -1,0 +1,785 @@
+//! Accuracy baselines: our own accepted numbers, compared with tight tolerances to catch
+//! regressions. Not a reference: a baseline says "this is what the code computed when we last
+//! looked", never "this is right" (that is what [`super::check`] and `reference/` are for).
+//!
+//! # Where things live
+//!
+//! - **Which metrics, which direction, which tolerances, and why**: the `[[baselines]]`
+//!   entries of `studies/<id>.toml`, reviewed with the study:
+//!
+//!   ```toml
+//!   [[baselines]]
+//!   metric = "l2.corrected.sincos"          # `*` wildcards allowed
+//!   cases = "group=convergence"             # `key=glob;…` selector (empty: every case)
+//!   direction = "lower"                     # lower | higher: which way is better
+//!   abs_tol = 1e-15                         # |value − baseline| ≤ max(abs_tol, rel_tol·|baseline|)
+//!   rel_tol = 1e-9
+//!   why = "…"                               # why this metric, why these tolerances
+//!   ```
+//!
+//!   A metric belongs to the first entry that selects it. An entry that selects nothing in a
+//!   run is an error (a typo must not silently gate nothing); `wall_s` cannot be selected
+//!   (it is not deterministic).
+//! - **The accepted numbers**: `tests/baselines/<id>.<profile>.csv` with header
+//!   `case,metric,value,abs_tol,rel_tol`, written only by `esph baseline accept`. The
+//!   tolerances are copied from the spec at acceptance, so the committed file is the whole
+//!   contract CI checks, and loosening a tolerance shows up in its diff.
+//!
+//! # Verdicts
+//!
+//! Per (case, metric): `unchanged` (within the accepted tolerance), `improved` / `regressed`
+//! (outside it, in the declared better / worse direction; a NaN where the baseline is a
+//! number is `regressed`), `new` (selected but not in the baseline), `missing` (in the
+//! baseline but not produced, or no longer selected). `regressed` and `missing` fail.
+//!
+//! Any verdict other than `unchanged`, or tolerances that differ from the spec's, makes a
+//! pending file `<baseline>.csv.new` beside the baseline: unchanged rows keep their accepted
+//! value (so many small changes, each within tolerance, cannot drift the baseline), the others
+//! take the new value, missing rows are dropped. When everything is unchanged a stale pending
+//! file is removed. Nothing is written when the `CI` environment variable is set (to anything).
+//!
+//! Entry points: [`BaselineSpec`], [`diff_study`], [`accept`], [`compare`], [`Status`].
+
+use super::check::{case_matches, glob};
+use super::spec::StudySpec;
+use super::{InputError, Metric};
+use crate::report::csv_out::{read_metrics, read_provenance};
+use crate::report::fmt_num;
+use serde::{Deserialize, Serialize};
+use std::collections::{HashMap, HashSet};
+use std::fmt;
+use std::path::{Path, PathBuf};
+
+/// Where baseline files live, relative to the project directory.
+pub const BASELINE_DIR: &str = "tests/baselines";
+
+/// The header of a baseline file.
+pub const HEADER: [&str; 5] = ["case", "metric", "value", "abs_tol", "rel_tol"];
+
+/// Which way a metric gets better.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Direction {
+    /// Smaller is better (errors, costs).
+    Lower,
+    /// Larger is better (convergence orders).
+    Higher,
+}
+
+/// One `[[baselines]]` entry of a study file.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BaselineSpec {
+    /// Metric name pattern (`*` wildcards).
+    pub metric: String,
+    /// Case selector `key=glob;…`; empty selects every case.
+    #[serde(default)]
+    pub cases: String,
+    /// Which way is better.
+    pub direction: Direction,
+    /// Absolute tolerance.
+    pub abs_tol: f64,
+    /// Tolerance relative to the accepted value.
+    pub rel_tol: f64,
+    /// Why this metric is gated and why these tolerances.
+    pub why: String,
+}
+
+impl BaselineSpec {
+    /// Consistency of the entry itself.
+    pub fn validate(&self) -> Result<(), String> {
+        for (name, t) in [("abs_tol", self.abs_tol), ("rel_tol", self.rel_tol)] {
+            if !t.is_finite() || t < 0.0 {
+                return Err(format!("`{name}` = {t} must be finite and ≥ 0"));
+            }
+        }
+        if glob(&self.metric, "wall_s") {
+            return Err(format!(
+                "`metric = \"{}\"` selects `wall_s`, which is not deterministic; gate a \
+                 deterministic cost such as `pair_evaluations` instead",
+                self.metric
+            ));
+        }
+        if self.why.trim().is_empty() {
+            return Err("`why` must say why this metric and these tolerances".into());
+        }
+        Ok(())
+    }
+}
+
+/// One row of a baseline file.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BaselineRow {
+    /// Case label.
+    pub case: String,
+    /// Metric name.
+    pub metric: String,
+    /// Accepted value.
+    pub value: f64,
+    /// Absolute tolerance.
+    pub abs_tol: f64,
+    /// Relative tolerance.
+    pub rel_tol: f64,
+}
+
+impl BaselineRow {
+    /// `max(abs_tol, rel_tol·|value|)`.
+    pub fn tolerance(&self) -> f64 {
+        self.abs_tol.max(self.rel_tol * self.value.abs())
+    }
+}
+
+/// `tests/baselines/<id>.<profile>.csv` under `dir`.
+pub fn baseline_path(dir: &Path, study: &str, profile: &str) -> PathBuf {
+    dir.join(format!("{study}.{profile}.csv"))
+}
+
+/// The pending file beside a baseline: `<file>.new`.
+pub fn pending_path(baseline: &Path) -> PathBuf {
+    let mut s = baseline.as_os_str().to_owned();
+    s.push(".new");
+    PathBuf::from(s)
+}
+
+/// Whether the `CI` environment variable is set (to anything): then nothing is written.
+pub fn in_ci() -> bool {
+    std::env::var_os("CI").is_some()
+}
+
+/// Reads a baseline file; a missing file is an empty baseline.
+pub fn read_baseline(path: &Path) -> Result<Vec<BaselineRow>, InputError> {
+    if !path.exists() {
+        return Ok(Vec::new());
+    }
+    let err = |m: String| InputError::file(path, m);
+    let mut r = csv::Reader::from_path(path).map_err(|e| err(e.to_string()))?;
+    let headers = r.headers().map_err(|e| err(e.to_string()))?.clone();
+    if headers.iter().collect::<Vec<_>>() != HEADER {
+        return Err(err(format!(
+            "header is `{}`, expected `{}`",
+            headers.iter().collect::<Vec<_>>().join(","),
+            HEADER.join(",")
+        )));
+    }
+    let mut rows = Vec::new();
+    let mut seen = HashSet::new();
+    for (i, rec) in r.records().enumerate() {
+        let line = i + 2;
+        let rec = rec.map_err(|e| err(format!("line {line}: {e}")))?;
+        let num = |col: usize| {
+            rec[col].parse::<f64>().map_err(|e| {
+                err(format!(
+                    "line {line}: `{}` = `{}`: {e}",
+                    HEADER[col], &rec[col]
+                ))
+            })
+        };
+        let row = BaselineRow {
+            case: rec[0].to_string(),
+            metric: rec[1].to_string(),
+            value: num(2)?,
+            abs_tol: num(3)?,
+            rel_tol: num(4)?,
+        };
+        if !seen.insert((row.case.clone(), row.metric.clone())) {
+            return Err(err(format!(
+                "line {line}: ({}, {}) appears twice",
+                row.case, row.metric
+            )));
+        }
+        rows.push(row);
+    }
+    Ok(rows)
+}
+
+/// Writes a baseline file (through a temporary file and a rename).
+pub fn write_baseline(path: &Path, rows: &[BaselineRow]) -> Result<(), String> {
+    if let Some(dir) = path.parent() {
+        std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+    }
+    let tmp = pending_path(path).with_extension(format!("tmp-{}", std::process::id()));
+    let e = |e: csv::Error| format!("{}: {e}", tmp.display());
+    let mut w = csv::Writer::from_path(&tmp).map_err(e)?;
+    w.write_record(HEADER).map_err(e)?;
+    for r in rows {
+        w.write_record([
+            r.case.as_str(),
+            r.metric.as_str(),
+            &fmt_num(r.value),
+            &fmt_num(r.abs_tol),
+            &fmt_num(r.rel_tol),
+        ])
+        .map_err(e)?;
+    }
+    w.flush().map_err(|e| format!("{}: {e}", tmp.display()))?;
+    drop(w);
+    std::fs::rename(&tmp, path).map_err(|e| format!("{}: {e}", path.display()))
+}
+
+/// A metric of the run selected by a `[[baselines]]` entry: its current value with the
+/// entry's tolerances and direction.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Selected {
+    /// Current value and the spec's tolerances.
+    pub row: BaselineRow,
+    /// Which way is better.
+    pub direction: Direction,
+}
+
+/// The metrics of a run selected by `specs`, in run order. Errors (as `(entry index,
+/// message)`) when an entry selects nothing.
+pub fn select(
+    specs: &[BaselineSpec],
+    metrics: &[Metric],
+) -> Result<Vec<Selected>, (usize, String)> {
+    let mut used = vec![0usize; specs.len()];
+    let mut out = Vec::new();
+    for m in metrics {
+        let hit = specs
+            .iter()
+            .position(|s| glob(&s.metric, &m.name) && case_matches(&s.cases, &m.case));
+        if let Some(i) = hit {
+            used[i] += 1;
+            let s = &specs[i];
+            out.push(Selected {
+                row: BaselineRow {
+                    case: m.case.clone(),
+                    metric: m.name.clone(),
+                    value: m.value,
+                    abs_tol: s.abs_tol,
+                    rel_tol: s.rel_tol,
+                },
+                direction: s.direction,
+            });
+        }
+    }
+    if let Some(i) = used.iter().position(|&n| n == 0) {
+        let s = &specs[i];
+        return Err((
+            i,
+            format!(
+                "selects no metric of the run (metric `{}` in cases `{}`), or only metrics an \
+                 earlier entry already selected",
+                s.metric, s.cases
+            ),
+        ));
+    }
+    Ok(out)
+}
+
+/// A per-metric verdict against the baseline.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Status {
+    /// Within the accepted tolerance.
+    Unchanged,
+    /// Outside it, in the better direction.
+    Improved,
+    /// Outside it, in the worse direction (fails).
+    Regressed,
+    /// Selected, but not in the baseline.
+    New,
+    /// In the baseline, but not produced or no longer selected (fails).
+    Missing,
+}
+
+impl Status {
+    /// Every status, in the order summaries list them.
+    pub const ALL: [Status; 5] = [
+        Status::Unchanged,
+        Status::Improved,
+        Status::Regressed,
+        Status::New,
+        Status::Missing,
+    ];
+
+    /// Whether this verdict fails the gate.
+    pub fn fails(self) -> bool {
+        matches!(self, Status::Regressed | Status::Missing)
+    }
+}
+
+impl fmt::Display for Status {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            Status::Unchanged => "unchanged",
+            Status::Improved => "improved",
+            Status::Regressed => "regressed",
+            Status::New => "new",
+            Status::Missing => "missing",
+        })
+    }
+}
+
+/// One line of a diff.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DiffRow {
+    /// Case label.
+    pub case: String,
+    /// Metric name.
+    pub metric: String,
+    /// Verdict.
+    pub status: Status,
+    /// Accepted value, if any.
+    pub baseline: Option<f64>,
+    /// Current value, if any.
+    pub current: Option<f64>,
+    /// The tolerance the comparison used (the accepted one), if compared.
+    pub tolerance: Option<f64>,
+    /// Extra information (why missing, changed tolerances).
+    pub note: Option<String>,
+}
+
+/// The comparison of a run with a baseline.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Diff {
+    /// Baseline rows in file order that were compared or missing, then new rows, in run order.
+    pub rows: Vec<DiffRow>,
+    /// What the baseline file would become on acceptance.
+    pub proposed: Vec<BaselineRow>,
+    /// Whether `proposed` differs from the baseline (a pending file is due).
+    pub pending: bool,
+}
+
+impl Diff {
+    /// Whether any row fails the gate.
+    pub fn failed(&self) -> bool {
+        self.rows.iter().any(|r| r.status.fails())
+    }
+
+    /// Number of rows with `status`.
+    pub fn count(&self, status: Status) -> usize {
+        self.rows.iter().filter(|r| r.status == status).count()
+    }
+}
+
+fn verdict(b: f64, v: f64, tol: f64, dir: Direction) -> Status {
+    match (b.is_nan(), v.is_nan()) {
+        (true, true) => Status::Unchanged,
+        (false, true) => Status::Regressed,
+        (true, false) => Status::Improved,
+        (false, false) if (v - b).abs() <= tol => Status::Unchanged,
+        (false, false) => {
+            let better = match dir {
+                Direction::Lower => v < b,
+                Direction::Higher => v > b,
+            };
+            if better {
+                Status::Improved
+            } else {
+                Status::Regressed
+            }
+        }
+    }
+}
+
+/// Compares the selected metrics of a run with the accepted rows. `metrics` (every metric of
+/// the run) only serves to say why a row is missing.
+pub fn compare(baseline: &[BaselineRow], selected: &[Selected], metrics: &[Metric]) -> Diff {
+    let current: HashMap<(&str, &str), &Selected> = selected
+        .iter()
+        .map(|s| ((s.row.case.as_str(), s.row.metric.as_str()), s))
+        .collect();
+    let produced: HashSet<(&str, &str)> = metrics
+        .iter()
+        .map(|m| (m.case.as_str(), m.name.as_str()))
+        .collect();
+    let accepted: HashMap<(&str, &str), &BaselineRow> = baseline
+        .iter()
+        .map(|b| ((b.case.as_str(), b.metric.as_str()), b))
+        .collect();
+    let mut rows = Vec::new();
+    let mut pending = false;
+    for b in baseline {
+        let key = (b.case.as_str(), b.metric.as_str());
+        match current.get(&key) {
+            None => {
+                pending = true;
+                let why = if produced.contains(&key) {
+                    "no longer selected by a [[baselines]] entry"
+                } else {
+                    "not produced by the run"
+                };
+                rows.push(DiffRow {
+                    case: b.case.clone(),
+                    metric: b.metric.clone(),
+                    status: Status::Missing,
+                    baseline: Some(b.value),
+                    current: None,
+                    tolerance: None,
+                    note: Some(why.into()),
+                });
+            }
+            Some(s) => {
+                let tol = b.tolerance();
+                let status = verdict(b.value, s.row.value, tol, s.direction);
+                let retuned = s.row.abs_tol != b.abs_tol || s.row.rel_tol != b.rel_tol;
+                pending |= status != Status::Unchanged || retuned;
+                rows.push(DiffRow {
+                    case: b.case.clone(),
+                    metric: b.metric.clone(),
+                    status,
+                    baseline: Some(b.value),
+                    current: Some(s.row.value),
+                    tolerance: Some(tol),
+                    note: retuned.then(|| {
+                        format!(
+                            "spec tolerances abs {} rel {} differ from the accepted abs {} rel {}",
+                            fmt_num(s.row.abs_tol),
+                            fmt_num(s.row.rel_tol),
+                            fmt_num(b.abs_tol),
+                            fmt_num(b.rel_tol)
+                        )
+                    }),
+                });
+            }
+        }
+    }
+    let mut proposed = Vec::new();
+    for s in selected {
+        let key = (s.row.case.as_str(), s.row.metric.as_str());
+        let mut row = s.row.clone();
+        match accepted.get(&key) {
+            Some(b) => {
+                if verdict(b.value, s.row.value, b.tolerance(), s.direction) == Status::Unchanged {
+                    row.value = b.value;
+                }
+            }
+            None => {
+                pending = true;
+                rows.push(DiffRow {
+                    case: row.case.clone(),
+                    metric: row.metric.clone(),
+                    status: Status::New,
+                    baseline: None,
+                    current: Some(row.value),
+                    tolerance: None,
+                    note: None,
+                });
+            }
+        }
+        proposed.push(row);
+    }
+    Diff {
+        rows,
+        proposed,
+        pending,
+    }
+}
+
+/// What happened to the pending file.
+#[derive(Clone, Debug, PartialEq)]
+pub enum PendingFile {
+    /// Nothing pending, none there.
+    None,
+    /// Written (or overwritten).
+    Written(PathBuf),
+    /// Everything unchanged: a stale pending file was removed.
+    RemovedStale(PathBuf),
+    /// Due, but `CI` is set: not written.
+    SkippedInCi(PathBuf),
+}
+
+/// The baseline diff of one study.
+#[derive(Clone, Debug)]
+pub struct StudyDiff {
+    /// Study id.
+    pub study: String,
+    /// The baseline file (which may not exist yet).
+    pub baseline_file: PathBuf,
+    /// Whether the baseline file exists.
+    pub baseline_exists: bool,
+    /// The comparison.
+    pub diff: Diff,
+    /// The pending file's fate.
+    pub pending: PendingFile,
+}
+
+/// Compares the report of `spec`'s study under `reports` with its baseline under `baselines`
+/// for `profile`, and writes, refreshes or removes the pending file (unless `ci`).
+///
+/// Bad input (exit status 2): no report, a report of another profile, with `--set`
+/// overrides, or of an edited spec (its hash differs); a malformed baseline file; a
+/// `[[baselines]]` entry that selects nothing.
+pub fn diff_study(
+    spec: &StudySpec,
+    reports: &Path,
+    baselines: &Path,
+    profile: &str,
+    ci: bool,
+) -> Result<StudyDiff, InputError> {
+    let dir = reports.join(&spec.id);
+    let metrics_file = dir.join("metrics.csv");
+    if !metrics_file.is_file() {
+        return Err(InputError::file(
+            &metrics_file,
+            format!(
+                "no report: run `esph run {} --profile {profile} --out {}` first",
+                spec.id,
+                reports.display()
+            ),
+        ));
+    }
+    let prov_file = dir.join("provenance.csv");
+    let prov = read_provenance(&prov_file).map_err(|e| {
+        InputError::file(
+            &prov_file,
+            format!("{e} (reports written before provenance.csv existed must be re-run)"),
+        )
+    })?;
+    let get = |k: &str| {
+        prov.iter()
+            .find(|(key, _)| key == k)
+            .map(|(_, v)| v.as_str())
+            .unwrap_or("")
+    };
+    if get("profile") != profile {
+        return Err(InputError::key(
+            &prov_file,
+            "profile",
+            format!(
+                "the report is of profile `{}`, the baseline asked for is `{profile}`: re-run \
+                 with `--profile {profile}` or pass `--profile {}`",
+                get("profile"),
+                get("profile")
+            ),
+        ));
+    }
+    if !get("overrides").is_empty() {
+        return Err(InputError::key(
+            &prov_file,
+            "overrides",
+            format!(
+                "the run used `--set {}`; baselines compare unmodified runs",
+                get("overrides")
+            ),
+        ));
+    }
+    let resolved = spec.resolve(profile, &[], Path::new("reference"))?;
+    if get("spec_hash") != resolved.hash {
+        return Err(InputError::key(
+            &prov_file,
+            "spec_hash",
+            format!(
+                "the report was made from another version of {} (hash {}, now {}): re-run it",
+                spec.file.display(),
+                get("spec_hash"),
+                resolved.hash
+            ),
+        ));
+    }
+    let metrics = read_metrics(&metrics_file).map_err(|e| InputError::file(&metrics_file, e))?;
+    let selected = select(&spec.baselines, &metrics)
+        .map_err(|(i, m)| InputError::key(&spec.file, format!("baselines[{i}]"), m))?;
+    let baseline_file = baseline_path(baselines, &spec.id, profile);
+    let accepted = read_baseline(&baseline_file)?;
+    let diff = compare(&accepted, &selected, &metrics);
+    let pending_file = pending_path(&baseline_file);
+    let io = |e: String| InputError::file(&pending_file, e);
+    let pending = if diff.pending {
+        if ci {
+            PendingFile::SkippedInCi(pending_file)
+        } else {
+            write_baseline(&pending_file, &diff.proposed).map_err(io)?;
+            PendingFile::Written(pending_file)
+        }
+    } else if pending_file.exists() && !ci {
+        std::fs::remove_file(&pending_file).map_err(|e| io(e.to_string()))?;
+        PendingFile::RemovedStale(pending_file)
+    } else {
+        PendingFile::None
+    };
+    Ok(StudyDiff {
+        study: spec.id.clone(),
+        baseline_exists: baseline_file.exists(),
+        baseline_file,
+        diff,
+        pending,
+    })
+}
+
+/// Promotes `<baseline>.new` to `<baseline>` for `study` and `profile`. Refuses when `ci`.
+pub fn accept(baselines: &Path, study: &str, profile: &str, ci: bool) -> Result<PathBuf, String> {
+    let target = baseline_path(baselines, study, profile);
+    let pending = pending_path(&target);
+    if ci {
+        return Err(format!(
+            "the CI environment variable is set: `baseline accept` writes nothing in CI \
+             ({} left as it is)",
+            target.display()
+        ));
+    }
+    if !pending.is_file() {
+        return Err(format!(
+            "{}: nothing pending; `esph baseline diff {study} --profile {profile}` writes it \
+             when a run differs from the baseline",
+            pending.display()
+        ));
+    }
+    read_baseline(&pending).map_err(|e| e.to_string())?;
+    std::fs::rename(&pending, &target).map_err(|e| format!("{}: {e}", target.display()))?;
+    Ok(target)
+}
+
+/// Every pending file under `baselines` for `profile`, as study ids (sorted).
+pub fn pending_studies(baselines: &Path, profile: &str) -> Vec<String> {
+    let suffix = format!(".{profile}.csv.new");
+    let mut out: Vec<String> = std::fs::read_dir(baselines)
+        .into_iter()
+        .flatten()
+        .filter_map(|e| e.ok())
+        .filter_map(|e| {
+            e.file_name()
+                .to_str()
+                .and_then(|n| n.strip_suffix(&suffix))
+                .map(str::to_string)
+        })
+        .collect();
+    out.sort();
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn row(case: &str, metric: &str, value: f64) -> BaselineRow {
+        BaselineRow {
+            case: case.into(),
+            metric: metric.into(),
+            value,
+            abs_tol: 0.0,
+            rel_tol: 1e-9,
+        }
+    }
+
+    fn sel(case: &str, metric: &str, value: f64, direction: Direction) -> Selected {
+        Selected {
+            row: row(case, metric, value),
+            direction,
+        }
+    }
+
+    fn m(case: &str, name: &str, value: f64) -> Metric {
+        Metric {
+            case: case.into(),
+            name: name.into(),
+            value,
+        }
+    }
+
+    #[test]
+    fn verdicts_follow_the_direction_and_tolerance() {
+        use Direction::*;
+        assert_eq!(verdict(1.0, 1.0 + 5e-10, 1e-9, Lower), Status::Unchanged);
+        assert_eq!(verdict(1.0, 1.1, 1e-9, Lower), Status::Regressed);
+        assert_eq!(verdict(1.0, 0.9, 1e-9, Lower), Status::Improved);
+        assert_eq!(verdict(2.0, 2.1, 1e-9, Higher), Status::Improved);
+        assert_eq!(verdict(2.0, 1.9, 1e-9, Higher), Status::Regressed);
+        assert_eq!(verdict(1.0, f64::NAN, 1e-9, Lower), Status::Regressed);
+        assert_eq!(verdict(f64::NAN, f64::NAN, 1e-9, Lower), Status::Unchanged);
+    }
+
+    #[test]
+    fn compare_reports_every_status_and_proposes_without_drift() {
+        let base = vec![
+            row("c1", "err", 1.0),
+            row("c2", "err", 1.0),
+            row("c3", "err", 1.0),
+            row("c4", "err", 1.0),
+        ];
+        let current = vec![
+            sel("c1", "err", 1.0 + 1e-12, Direction::Lower),
+            sel("c2", "err", 0.5, Direction::Lower),
+            sel("c3", "err", 2.0, Direction::Lower),
+            sel("c5", "err", 3.0, Direction::Lower),
+        ];
+        let metrics = vec![m("c4", "err", 1.0)];
+        let d = compare(&base, &current, &metrics);
+        let statuses: Vec<Status> = d.rows.iter().map(|r| r.status).collect();
+        assert_eq!(
+            statuses,
+            [
+                Status::Unchanged,
+                Status::Improved,
+                Status::Regressed,
+                Status::Missing,
+                Status::New
+            ]
+        );
+        assert!(d.failed() && d.pending);
+        assert_eq!(
+            d.rows[3].note.as_deref(),
+            Some("no longer selected by a [[baselines]] entry")
+        );
+        let proposed: Vec<(&str, f64)> = d
+            .proposed
+            .iter()
+            .map(|r| (r.case.as_str(), r.value))
+            .collect();
+        assert_eq!(
+            proposed,
+            [("c1", 1.0), ("c2", 0.5), ("c3", 2.0), ("c5", 3.0)],
+            "unchanged rows keep the accepted value; missing ones are dropped"
+        );
+    }
+
+    #[test]
+    fn identical_runs_leave_nothing_pending_and_tolerance_edits_do() {
+        let base = vec![row("c", "err", 1.0)];
+        let d = compare(&base, &[sel("c", "err", 1.0, Direction::Lower)], &[]);
+        assert!(!d.pending && !d.failed());
+        let mut s = sel("c", "err", 1.0, Direction::Lower);
+        s.row.rel_tol = 1e-6;
+        let d = compare(&base, &[s], &[]);
+        assert!(d.pending && !d.failed());
+        assert!(d.rows[0].note.as_deref().unwrap().contains("differ"));
+    }
+
+    #[test]
+    fn selection_takes_the_first_entry_and_rejects_empty_entries() {
+        let spec = |metric: &str, cases: &str| BaselineSpec {
+            metric: metric.into(),
+            cases: cases.into(),
+            direction: Direction::Lower,
+            abs_tol: 0.0,
+            rel_tol: 1e-9,
+            why: "w".into(),
+        };
+        let metrics = vec![m("group=a;x=1", "err", 1.0), m("group=b;x=1", "err", 2.0)];
+        let s = select(&[spec("err", "group=a"), spec("e*", "")], &metrics).unwrap();
+        assert_eq!(s.len(), 2);
+        let e = select(&[spec("err", ""), spec("err", "group=b")], &metrics).unwrap_err();
+        assert_eq!(e.0, 1);
+        assert!(spec("*", "").validate().unwrap_err().contains("wall_s"));
+        let mut bad = spec("err", "");
+        bad.rel_tol = -1.0;
+        assert!(bad.validate().unwrap_err().contains("rel_tol"));
+    }
+
+    #[test]
+    fn files_round_trip() {
+        let dir = std::env::temp_dir().join(format!("esph-baseline-unit-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let p = baseline_path(&dir, "s", "quick");
+        let rows = vec![row("group=a;x=1", "err", 0.1 + 0.2), row("c", "m", 1e-300)];
+        write_baseline(&p, &rows).unwrap();
+        assert_eq!(read_baseline(&p).unwrap(), rows);
+        assert_eq!(pending_studies(&dir, "quick"), Vec::<String>::new());
+        write_baseline(&pending_path(&p), &rows).unwrap();
+        assert_eq!(pending_studies(&dir, "quick"), ["s"]);
+        assert!(accept(&dir, "s", "quick", true).unwrap_err().contains("CI"));
+        assert_eq!(accept(&dir, "s", "quick", false).unwrap(), p);
+        assert!(
+            accept(&dir, "s", "quick", false).is_err(),
+            "nothing pending"
+        );
+        std::fs::write(&p, "case,metric,value\n").unwrap();
+        assert!(
+            read_baseline(&p)
+                .unwrap_err()
+                .to_string()
+                .contains("header")
+        );
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}

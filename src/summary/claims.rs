@@ -1,0 +1,589 @@
+//! The claims table: each claim of the seed, the tests that bear on it, and a verdict
+//! computed from the studies' metrics.
+//!
+//! A test selects one metric of one study and either compares eSPH with SPH
+//! (`compare = "ratio"`: aggregate over the `esph` cases ÷ aggregate over the `sph` cases) or
+//! reads one value (`compare = "value"`: aggregate over `cases`), then applies a
+//! [`Rule`] to it. A test is **inconclusive** when its study is not run (or not registered),
+//! when its selection is empty, or when its value is NaN; otherwise it passes or fails.
+//!
+//! A claim is **not supported** as soon as one of its tests fails, **supported** when every
+//! test ran and passed, and **inconclusive** otherwise (no test ran, or some passed and others
+//! could not run): partial evidence for a claim is reported as such, never as support.
+//!
+//! Entry points: [`ClaimSpec`], [`TestSpec`], [`evaluate`], [`ClaimResult`], [`Verdict`].
+
+use super::{StudyData, cell};
+use crate::report::fmt_sig;
+use crate::study::check::{Aggregate, Rule, agg_name, aggregate, case_matches};
+use serde::Deserialize;
+use std::collections::BTreeMap;
+use std::fmt::{self, Write};
+use std::path::Path;
+
+/// How a test turns metrics into one number.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Compare {
+    /// aggregate(metric @ esph) / aggregate(metric @ sph).
+    Ratio,
+    /// aggregate(metric @ cases).
+    Value,
+}
+
+/// One `[[claims.tests]]` entry.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TestSpec {
+    /// Study id (need not be registered yet: then the test is inconclusive).
+    pub study: String,
+    /// Metric name (exact).
+    pub metric: String,
+    /// The comparison.
+    pub compare: Compare,
+    /// Case selector of the SPH side (`ratio`).
+    #[serde(default)]
+    pub sph: Option<String>,
+    /// Case selector of the eSPH side (`ratio`).
+    #[serde(default)]
+    pub esph: Option<String>,
+    /// Case selector (`value`).
+    #[serde(default)]
+    pub cases: Option<String>,
+    /// How the selected values are combined (not `each`).
+    pub aggregate: Aggregate,
+    /// The rule the number must satisfy for the test to pass.
+    pub rule: Rule,
+    /// Target of the rule.
+    pub target: f64,
+    /// Tolerance for `within` / `rel_within`.
+    #[serde(default)]
+    pub tolerance: Option<f64>,
+    /// Why this test bears on the claim and why this target.
+    pub why: String,
+}
+
+/// One `[[claims]]` entry.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ClaimSpec {
+    /// Short id (`less_diffusion`).
+    pub id: String,
+    /// The claim, as the seed states it.
+    pub claim: String,
+    /// The tests that bear on it.
+    #[serde(default)]
+    pub tests: Vec<TestSpec>,
+}
+
+impl ClaimSpec {
+    /// Consistency of the entry: `(key, message)` on error.
+    pub fn validate(&self) -> Result<(), (String, String)> {
+        if self.id.trim().is_empty() || self.claim.trim().is_empty() {
+            return Err(("id".into(), "`id` and `claim` must not be empty".into()));
+        }
+        if self.tests.is_empty() {
+            return Err((
+                "tests".into(),
+                "a claim needs at least one [[claims.tests]] entry".into(),
+            ));
+        }
+        for (i, t) in self.tests.iter().enumerate() {
+            t.validate()
+                .map_err(|(k, m)| (format!("tests[{i}].{k}"), m))?;
+        }
+        Ok(())
+    }
+}
+
+impl TestSpec {
+    fn validate(&self) -> Result<(), (String, String)> {
+        let e = |k: &str, m: &str| Err((k.to_string(), m.to_string()));
+        match self.compare {
+            Compare::Ratio if self.sph.is_none() || self.esph.is_none() || self.cases.is_some() => {
+                return e(
+                    "compare",
+                    "`ratio` takes `sph` and `esph` case selectors (and no `cases`)",
+                );
+            }
+            Compare::Value if self.cases.is_none() || self.sph.is_some() || self.esph.is_some() => {
+                return e(
+                    "compare",
+                    "`value` takes a `cases` selector (and no `sph` / `esph`)",
+                );
+            }
+            _ => {}
+        }
+        if self.aggregate == Aggregate::Each {
+            return e(
+                "aggregate",
+                "a test needs one number: max | min | max_abs | mean | sum",
+            );
+        }
+        let needs_tol = matches!(self.rule, Rule::Within | Rule::RelWithin);
+        if needs_tol != self.tolerance.is_some() {
+            return e(
+                "tolerance",
+                "`within` and `rel_within` need a `tolerance`; other rules take none",
+            );
+        }
+        if !self.target.is_finite() {
+            return e("target", "must be finite");
+        }
+        if self.why.trim().is_empty() {
+            return e("why", "must say why this test bears on the claim");
+        }
+        Ok(())
+    }
+
+    fn passes(&self, v: f64) -> bool {
+        self.rule
+            .holds(v, self.target, self.tolerance.unwrap_or(0.0))
+    }
+
+    /// `<= 1.1`, `within 0.01 ± 0.005`.
+    pub fn rule_text(&self) -> String {
+        match (self.rule, self.tolerance) {
+            (Rule::Within, Some(t)) => format!("within {} ± {}", self.target, t),
+            (Rule::RelWithin, Some(t)) => format!("within {} ± {}·|target|", self.target, t),
+            (r, _) => format!("{r} {}", self.target),
+        }
+    }
+
+    /// `neighbours: eSPH/SPH (sum)`.
+    pub fn comparison_text(&self) -> String {
+        match self.compare {
+            Compare::Ratio => format!(
+                "{}(`{}` @ esph) / {}(@ sph)",
+                agg_name(self.aggregate),
+                self.metric,
+                agg_name(self.aggregate)
+            ),
+            Compare::Value => format!("{}(`{}`)", agg_name(self.aggregate), self.metric),
+        }
+    }
+}
+
+/// A verdict, for a test or a claim.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Verdict {
+    /// Every test ran and passed / the test passed.
+    Supported,
+    /// A test failed / the test failed.
+    NotSupported,
+    /// Not enough evidence.
+    Inconclusive,
+}
+
+impl fmt::Display for Verdict {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            Verdict::Supported => "supported",
+            Verdict::NotSupported => "not supported",
+            Verdict::Inconclusive => "inconclusive",
+        })
+    }
+}
+
+/// One evaluated test.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TestResult {
+    /// The test.
+    pub spec: TestSpec,
+    /// The number compared (NaN when inconclusive).
+    pub value: f64,
+    /// Supported = passed, NotSupported = failed.
+    pub verdict: Verdict,
+    /// The numbers behind the value, or why it is inconclusive.
+    pub note: String,
+}
+
+/// One evaluated claim.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ClaimResult {
+    /// Claim id.
+    pub id: String,
+    /// The claim.
+    pub claim: String,
+    /// Its verdict.
+    pub verdict: Verdict,
+    /// One line with the numbers.
+    pub summary: String,
+    /// Each test.
+    pub tests: Vec<TestResult>,
+}
+
+fn select(d: &StudyData, metric: &str, cases: &str) -> Vec<f64> {
+    d.metrics
+        .iter()
+        .filter(|m| m.name == metric && case_matches(cases, &m.case))
+        .map(|m| m.value)
+        .collect()
+}
+
+fn evaluate_test(
+    t: &TestSpec,
+    registered: &[&str],
+    data: &BTreeMap<String, StudyData>,
+) -> TestResult {
+    let inconclusive = |note: String| TestResult {
+        spec: t.clone(),
+        value: f64::NAN,
+        verdict: Verdict::Inconclusive,
+        note,
+    };
+    let Some(d) = data.get(&t.study) else {
+        let why = if registered.contains(&t.study.as_str()) {
+            format!("study `{}` not run", t.study)
+        } else {
+            format!("study `{}` not run (not registered yet)", t.study)
+        };
+        return inconclusive(why);
+    };
+    let pick = |sel: &str| {
+        let v = select(d, &t.metric, sel);
+        if v.is_empty() {
+            Err(format!(
+                "no metric `{}` in cases `{sel}` of {}/metrics.csv",
+                t.metric, t.study
+            ))
+        } else {
+            Ok(v)
+        }
+    };
+    let (value, note) = match t.compare {
+        Compare::Value => {
+            let sel = t.cases.as_deref().unwrap_or_default();
+            match pick(sel) {
+                Ok(v) => {
+                    let x = aggregate(t.aggregate, v.iter().copied());
+                    (
+                        x,
+                        format!("{} over {} case(s)", agg_name(t.aggregate), v.len()),
+                    )
+                }
+                Err(e) => return inconclusive(e),
+            }
+        }
+        Compare::Ratio => {
+            let (s, e) = (
+                t.sph.as_deref().unwrap_or_default(),
+                t.esph.as_deref().unwrap_or_default(),
+            );
+            match (pick(s), pick(e)) {
+                (Ok(vs), Ok(ve)) => {
+                    let a = aggregate(t.aggregate, vs.iter().copied());
+                    let b = aggregate(t.aggregate, ve.iter().copied());
+                    (
+                        b / a,
+                        format!(
+                            "eSPH {} / SPH {} ({} over {} / {} case(s))",
+                            fmt_sig(b, 4),
+                            fmt_sig(a, 4),
+                            agg_name(t.aggregate),
+                            ve.len(),
+                            vs.len()
+                        ),
+                    )
+                }
+                (Err(m), _) | (_, Err(m)) => return inconclusive(m),
+            }
+        }
+    };
+    if !value.is_finite() {
+        return inconclusive(format!("value is {value}: {note}"));
+    }
+    TestResult {
+        spec: t.clone(),
+        value,
+        verdict: if t.passes(value) {
+            Verdict::Supported
+        } else {
+            Verdict::NotSupported
+        },
+        note,
+    }
+}
+
+/// Evaluates every claim against the studies' data.
+pub fn evaluate(
+    claims: &[ClaimSpec],
+    registered: &[&str],
+    data: &BTreeMap<String, StudyData>,
+) -> Vec<ClaimResult> {
+    claims
+        .iter()
+        .map(|c| {
+            let tests: Vec<TestResult> = c
+                .tests
+                .iter()
+                .map(|t| evaluate_test(t, registered, data))
+                .collect();
+            let n = tests.len();
+            let count = |v: Verdict| tests.iter().filter(|t| t.verdict == v).count();
+            let (pass, fail) = (count(Verdict::Supported), count(Verdict::NotSupported));
+            let verdict = if fail > 0 {
+                Verdict::NotSupported
+            } else if pass == n {
+                Verdict::Supported
+            } else {
+                Verdict::Inconclusive
+            };
+            let mut parts: Vec<String> = tests
+                .iter()
+                .filter(|t| t.verdict != Verdict::Inconclusive)
+                .map(|t| {
+                    format!(
+                        "{} `{}` = {} ({} {})",
+                        t.spec.study,
+                        t.spec.metric,
+                        fmt_sig(t.value, 3),
+                        if t.verdict == Verdict::Supported {
+                            "meets"
+                        } else {
+                            "fails"
+                        },
+                        t.spec.rule_text()
+                    )
+                })
+                .collect();
+            let inconclusive = tests
+                .iter()
+                .filter(|t| t.verdict == Verdict::Inconclusive)
+                .count();
+            let mut reasons: Vec<&str> = Vec::new();
+            for t in tests.iter().filter(|t| t.verdict == Verdict::Inconclusive) {
+                if !reasons.contains(&t.note.as_str()) {
+                    reasons.push(&t.note);
+                }
+            }
+            if inconclusive > 0 {
+                parts.push(format!(
+                    "{inconclusive} of {n} test(s) inconclusive: {}",
+                    reasons.join("; ")
+                ));
+            }
+            ClaimResult {
+                id: c.id.clone(),
+                claim: c.claim.clone(),
+                verdict,
+                summary: parts.join("; "),
+                tests,
+            }
+        })
+        .collect()
+}
+
+/// The claims section of the summary report.
+pub fn markdown(claims: &[ClaimResult]) -> String {
+    let mut md = String::from("## Claims\n\n");
+    md.push_str(
+        "A claim is *supported* only when every test of it ran and passed, *not supported* as \
+         soon as one test fails, and *inconclusive* otherwise.\n\n",
+    );
+    md.push_str("| claim | verdict | evidence |\n| --- | --- | --- |\n");
+    for c in claims {
+        let _ = writeln!(
+            md,
+            "| {} (`{}`) | **{}** | {} |",
+            cell(&c.claim),
+            c.id,
+            c.verdict,
+            cell(&c.summary)
+        );
+    }
+    md.push_str("\n### Tests\n\n| claim | study | comparison | value | rule | result | numbers | why |\n| --- | --- | --- | --- | --- | --- | --- | --- |\n");
+    for c in claims {
+        for t in &c.tests {
+            let result = match t.verdict {
+                Verdict::Supported => "pass",
+                Verdict::NotSupported => "**fail**",
+                Verdict::Inconclusive => "inconclusive",
+            };
+            let _ = writeln!(
+                md,
+                "| `{}` | `{}` | {} | {} | {} | {result} | {} | {} |",
+                c.id,
+                t.spec.study,
+                cell(&t.spec.comparison_text()),
+                if t.value.is_nan() {
+                    "—".to_string()
+                } else {
+                    fmt_sig(t.value, 4)
+                },
+                cell(&t.spec.rule_text()),
+                cell(&t.note),
+                cell(t.spec.why.trim())
+            );
+        }
+    }
+    md.push('\n');
+    md
+}
+
+/// `claims.csv`: one row per test, with the claim's verdict in `verdict` of a row whose
+/// `study` is empty.
+pub fn write_csv(path: &Path, claims: &[ClaimResult]) -> Result<(), String> {
+    let e = |e: csv::Error| format!("{}: {e}", path.display());
+    let mut w = csv::Writer::from_path(path).map_err(e)?;
+    w.write_record([
+        "claim",
+        "study",
+        "metric",
+        "comparison",
+        "value",
+        "rule",
+        "verdict",
+        "note",
+    ])
+    .map_err(e)?;
+    for c in claims {
+        w.write_record([
+            c.id.as_str(),
+            "",
+            "",
+            "",
+            "",
+            "",
+            &c.verdict.to_string(),
+            &c.summary,
+        ])
+        .map_err(e)?;
+        for t in &c.tests {
+            w.write_record([
+                c.id.as_str(),
+                &t.spec.study,
+                &t.spec.metric,
+                &t.spec.comparison_text(),
+                &crate::report::fmt_num(t.value),
+                &t.spec.rule_text(),
+                &t.verdict.to_string(),
+                &t.note,
+            ])
+            .map_err(e)?;
+        }
+    }
+    w.flush().map_err(|e| format!("{}: {e}", path.display()))
+}
+
+/// (supported, not supported, inconclusive) claim counts of an existing `claims.csv`.
+pub fn read_counts(path: &Path) -> Result<(usize, usize, usize), String> {
+    let at = |e: &dyn fmt::Display| format!("{}: {e}", path.display());
+    let mut r = csv::Reader::from_path(path).map_err(|e| at(&e))?;
+    let (mut s, mut n, mut i) = (0, 0, 0);
+    for rec in r.records() {
+        let rec = rec.map_err(|e| at(&e))?;
+        if rec.get(1) != Some("") {
+            continue;
+        }
+        match rec.get(6) {
+            Some("supported") => s += 1,
+            Some("not supported") => n += 1,
+            _ => i += 1,
+        }
+    }
+    Ok((s, n, i))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::study::Metric;
+
+    fn data(metrics: &[(&str, &str, f64)]) -> BTreeMap<String, StudyData> {
+        let d = StudyData {
+            id: "s".into(),
+            metrics: metrics
+                .iter()
+                .map(|(c, n, v)| Metric {
+                    case: c.to_string(),
+                    name: n.to_string(),
+                    value: *v,
+                })
+                .collect(),
+            provenance: BTreeMap::new(),
+        };
+        BTreeMap::from([("s".to_string(), d)])
+    }
+
+    fn ratio_test(study: &str, target: f64) -> TestSpec {
+        TestSpec {
+            study: study.into(),
+            metric: "cost".into(),
+            compare: Compare::Ratio,
+            sph: Some("m=sph".into()),
+            esph: Some("m=esph".into()),
+            cases: None,
+            aggregate: Aggregate::Sum,
+            rule: Rule::Le,
+            target,
+            tolerance: None,
+            why: "w".into(),
+        }
+    }
+
+    fn claim(tests: Vec<TestSpec>) -> ClaimSpec {
+        let c = ClaimSpec {
+            id: "c".into(),
+            claim: "claim".into(),
+            tests,
+        };
+        c.validate().unwrap();
+        c
+    }
+
+    #[test]
+    fn verdicts_are_computed_from_the_numbers() {
+        let d = data(&[
+            ("g;m=sph;n=1", "cost", 10.0),
+            ("g;m=sph;n=2", "cost", 30.0),
+            ("g;m=esph;n=1", "cost", 12.0),
+            ("g;m=esph;n=2", "cost", 32.0),
+        ]);
+        let r = evaluate(&[claim(vec![ratio_test("s", 1.2)])], &["s"], &d);
+        assert_eq!(r[0].verdict, Verdict::Supported);
+        assert_eq!(r[0].tests[0].value, 44.0 / 40.0);
+        let r = evaluate(&[claim(vec![ratio_test("s", 1.05)])], &["s"], &d);
+        assert_eq!(r[0].verdict, Verdict::NotSupported);
+        assert!(r[0].summary.contains("1.10"), "{}", r[0].summary);
+    }
+
+    #[test]
+    fn missing_evidence_is_inconclusive_never_support() {
+        let d = data(&[("m=sph", "cost", 1.0), ("m=esph", "cost", 1.0)]);
+        let r = evaluate(
+            &[claim(vec![ratio_test("s", 2.0), ratio_test("flow", 2.0)])],
+            &["s"],
+            &d,
+        );
+        assert_eq!(r[0].verdict, Verdict::Inconclusive);
+        assert!(
+            r[0].summary
+                .contains("study `flow` not run (not registered yet)")
+        );
+        let mut typo = ratio_test("s", 2.0);
+        typo.metric = "cots".into();
+        let r = evaluate(&[claim(vec![typo])], &["s"], &d);
+        assert_eq!(r[0].verdict, Verdict::Inconclusive);
+        assert!(r[0].tests[0].note.contains("no metric `cots`"));
+        let r = evaluate(
+            &[claim(vec![ratio_test("s", 0.5), ratio_test("flow", 2.0)])],
+            &["s"],
+            &d,
+        );
+        assert_eq!(r[0].verdict, Verdict::NotSupported, "one failure decides");
+    }
+
+    #[test]
+    fn malformed_tests_are_rejected() {
+        let mut t = ratio_test("s", 1.0);
+        t.esph = None;
+        assert_eq!(t.validate().unwrap_err().0, "compare");
+        let mut t = ratio_test("s", 1.0);
+        t.rule = Rule::Within;
+        assert_eq!(t.validate().unwrap_err().0, "tolerance");
+        let mut t = ratio_test("s", 1.0);
+        t.aggregate = Aggregate::Each;
+        assert_eq!(t.validate().unwrap_err().0, "aggregate");
+    }
+}

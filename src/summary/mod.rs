@@ -1,0 +1,241 @@
+//! The cross-study summary: accuracy versus cost, and the claims table.
+//!
+//! Not a study (it has no cases, sweeps, profiles or checks of its own, and is not in the
+//! registry): it reads the reports already on disk (`DIR/<study>/metrics.csv` and
+//! `provenance.csv`) and writes `DIR/summary/`. `esph run` (any study, or `all`) and
+//! `esph report` regenerate it, so it always covers every study that has a report, like the
+//! index. What it shows is data in `studies/summary.toml` ([`SUMMARY_SPEC`]), so a new
+//! study plugs in by adding entries there, without code:
+//!
+//! ```toml
+//! [[accuracy_cost]]             # one chart set per entry; see cost::AccuracyCost
+//! study = "gradient-accuracy"
+//! title = "∇(sin·cos), corrected estimator, regular lattice"
+//! cases = "group=convergence"   # the resolution sweep
+//! resolution = "dx"             # the swept key that sets the resolution
+//! error = "l2.corrected.sincos" # lower is better
+//! error_label = "relative L2 error"
+//! costs = [{ metric = "wall_s", label = "wall time", unit = "s" }]
+//! methods = [{ label = "SPH", role = "sph", cases = "a=1" },
+//!            { label = "eSPH", role = "esph", cases = "a=1.5" }]
+//!
+//! [[claims]]                    # see claims::ClaimSpec
+//! id = "no_added_cost"
+//! claim = "eSPH adds no computation cost over SPH"
+//! [[claims.tests]]
+//! study = "kernel-normalisation"
+//! metric = "neighbours"
+//! compare = "ratio"             # ratio: agg(esph) / agg(sph); value: agg(cases)
+//! sph = "group=lattice;a=1"
+//! esph = "group=lattice;a=1.8"
+//! aggregate = "sum"
+//! rule = "<="
+//! target = 1.1
+//! why = "…"
+//! ```
+//!
+//! Files written: `report.md`, `claims.csv`
+//! (`claim,study,metric,comparison,value,rule,target,verdict,note`), `pareto.csv`
+//! (`study,entry,method,resolution,cost_metric,cost,error,pareto`), `cost_ratio.csv`
+//! (`study,entry,method,cost_metric,resolution,ratio`), and `fig_<entry>_<cost>.svg/.png` with
+//! their `series_*.csv`.
+//!
+//! Entry points: [`SummarySpec::load`], [`write_summary`], [`StudyData`].
+
+pub mod claims;
+pub mod cost;
+
+use crate::report::csv_out::{read_metrics, read_provenance};
+use crate::study::runner::write_atomically;
+use crate::study::{InputError, Metric};
+use serde::Deserialize;
+use std::collections::BTreeMap;
+use std::fmt::Write;
+use std::path::{Path, PathBuf};
+
+/// The summary's spec, relative to the project directory. It sits beside the study files it
+/// refers to but is not one (no study may be called `summary`).
+pub const SUMMARY_SPEC: &str = "studies/summary.toml";
+
+/// The summary's directory name under the reports directory.
+pub const SUMMARY_DIR: &str = "summary";
+
+/// `studies/summary.toml`.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SummarySpec {
+    /// Accuracy-versus-cost chart sets.
+    #[serde(default)]
+    pub accuracy_cost: Vec<cost::AccuracyCost>,
+    /// The claims of the seed and the tests of each.
+    #[serde(default)]
+    pub claims: Vec<claims::ClaimSpec>,
+    /// The file it was read from (set by [`SummarySpec::load`]).
+    #[serde(skip)]
+    pub file: PathBuf,
+}
+
+impl SummarySpec {
+    /// Reads and validates `path`.
+    pub fn load(path: &Path) -> Result<Self, InputError> {
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| InputError::file(path, format!("cannot read: {e}")))?;
+        Self::parse(path, &text)
+    }
+
+    /// Parses and validates summary text as if read from `path`.
+    pub fn parse(path: &Path, text: &str) -> Result<Self, InputError> {
+        let mut spec: SummarySpec = toml::from_str(text).map_err(|e: toml::de::Error| {
+            InputError::file(
+                path,
+                format!("invalid summary file: {}", e.to_string().trim_end()),
+            )
+        })?;
+        spec.file = path.to_path_buf();
+        for (i, a) in spec.accuracy_cost.iter().enumerate() {
+            a.validate()
+                .map_err(|(k, m)| InputError::key(path, format!("accuracy_cost[{i}].{k}"), m))?;
+        }
+        let mut ids = std::collections::HashSet::new();
+        for (i, c) in spec.claims.iter().enumerate() {
+            if !ids.insert(c.id.as_str()) {
+                return Err(InputError::key(
+                    path,
+                    format!("claims[{i}].id"),
+                    format!("`{}` is used twice", c.id),
+                ));
+            }
+            c.validate()
+                .map_err(|(k, m)| InputError::key(path, format!("claims[{i}].{k}"), m))?;
+        }
+        Ok(spec)
+    }
+}
+
+/// A study's report as read back from disk.
+#[derive(Clone, Debug)]
+pub struct StudyData {
+    /// Study id.
+    pub id: String,
+    /// Every metric of `metrics.csv`.
+    pub metrics: Vec<Metric>,
+    /// `provenance.csv` (empty for reports written before it existed).
+    pub provenance: BTreeMap<String, String>,
+}
+
+impl StudyData {
+    /// Reads `reports/<id>/`; `Ok(None)` when the study has no report there.
+    pub fn read(reports: &Path, id: &str) -> Result<Option<Self>, String> {
+        let dir = reports.join(id);
+        let metrics = dir.join("metrics.csv");
+        if !metrics.is_file() {
+            return Ok(None);
+        }
+        let prov = dir.join("provenance.csv");
+        let provenance = if prov.is_file() {
+            read_provenance(&prov)?.into_iter().collect()
+        } else {
+            BTreeMap::new()
+        };
+        Ok(Some(Self {
+            id: id.to_string(),
+            metrics: read_metrics(&metrics)?,
+            provenance,
+        }))
+    }
+
+    /// A provenance value, or `?`.
+    pub fn prov(&self, key: &str) -> &str {
+        self.provenance.get(key).map(String::as_str).unwrap_or("?")
+    }
+}
+
+/// What [`write_summary`] produced.
+#[derive(Clone, Debug)]
+pub struct SummaryResult {
+    /// The summary directory.
+    pub dir: PathBuf,
+    /// Evaluated claims, in spec order.
+    pub claims: Vec<claims::ClaimResult>,
+}
+
+/// Escapes `|` for a markdown table cell.
+pub(crate) fn cell(s: &str) -> String {
+    s.replace('|', "\\|")
+}
+
+/// Reads every registered study's report under `reports`, evaluates `spec` and writes
+/// `reports/summary/` atomically. `registered` lists the study ids of the registry.
+pub fn write_summary(
+    spec: &SummarySpec,
+    registered: &[&str],
+    reports: &Path,
+) -> Result<SummaryResult, String> {
+    let mut data = BTreeMap::new();
+    for id in registered {
+        if let Some(d) = StudyData::read(reports, id)? {
+            data.insert(id.to_string(), d);
+        }
+    }
+    let claims = claims::evaluate(&spec.claims, registered, &data);
+    let charts: Vec<cost::Chart> = spec
+        .accuracy_cost
+        .iter()
+        .map(|a| cost::Chart::build(a, data.get(&a.study)))
+        .collect();
+
+    let mut md = String::from("# Summary across studies\n\n");
+    let _ = writeln!(
+        md,
+        "Generated from the reports in this directory by `esph run` / `esph report`, with the \
+         claim tests and chart definitions of `{SUMMARY_SPEC}`. Every verdict below is computed \
+         from the studies' `metrics.csv`; none is written by hand.\n"
+    );
+    md.push_str("## Reports read\n\n| study | profile | git revision | date (UTC) |\n| --- | --- | --- | --- |\n");
+    for id in registered {
+        match data.get(*id) {
+            Some(d) => {
+                let _ = writeln!(
+                    md,
+                    "| `{id}` | `{}` | `{}` | {} |",
+                    d.prov("profile"),
+                    d.prov("git_revision"),
+                    d.prov("date_utc")
+                );
+            }
+            None => {
+                let _ = writeln!(md, "| `{id}` | not run | — | — |");
+            }
+        }
+    }
+    let profiles: std::collections::BTreeSet<&str> =
+        data.values().map(|d| d.prov("profile")).collect();
+    if profiles.len() > 1 {
+        let _ = writeln!(
+            md,
+            "\n**The reports come from different profiles ({}):** numbers across studies are \
+             not from one run.",
+            profiles.into_iter().collect::<Vec<_>>().join(", ")
+        );
+    }
+    md.push('\n');
+    md.push_str(&claims::markdown(&claims));
+    md.push_str(&cost::markdown(&charts));
+
+    let dir = write_atomically(reports, SUMMARY_DIR, |tmp| {
+        claims::write_csv(&tmp.join("claims.csv"), &claims)?;
+        cost::write_csv(tmp, &charts)?;
+        for c in &charts {
+            for f in &c.figures {
+                crate::report::csv_out::write_series(
+                    &tmp.join(format!("series_{}.csv", f.name)),
+                    &f.series(),
+                )?;
+                f.render_svg(&tmp.join(format!("fig_{}.svg", f.name)))?;
+                f.render_png(&tmp.join(format!("fig_{}.png", f.name)))?;
+            }
+        }
+        std::fs::write(tmp.join("report.md"), &md).map_err(|e| format!("report.md: {e}"))
+    })?;
+    Ok(SummaryResult { dir, claims })
+}
