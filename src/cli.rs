@@ -305,11 +305,19 @@ fn report(reports: &Path) -> ExitCode {
     }
 }
 
-fn print_diff(d: &StudyDiff, profile: &str) {
+/// `path` relative to the project directory when it is inside it (for messages).
+fn shown(project: &Path, path: &Path) -> String {
+    path.strip_prefix(project)
+        .unwrap_or(path)
+        .display()
+        .to_string()
+}
+
+fn print_diff(project: &Path, d: &StudyDiff, profile: &str) {
     println!(
         "{} [{profile}] vs {}{}",
         d.study,
-        d.baseline_file.display(),
+        shown(project, &d.baseline_file),
         if d.baseline_exists {
             ""
         } else {
@@ -353,13 +361,13 @@ fn print_diff(d: &StudyDiff, profile: &str) {
     match &d.pending {
         PendingFile::Written(p) => println!(
             "  wrote {}: review it, then `esph baseline accept {} --profile {profile}`",
-            p.display(),
+            shown(project, p),
             d.study
         ),
         PendingFile::SkippedInCi(p) => {
-            println!("  CI is set: not writing {}", p.display())
+            println!("  CI is set: not writing {}", shown(project, p))
         }
-        PendingFile::RemovedStale(p) => println!("  removed stale {}", p.display()),
+        PendingFile::RemovedStale(p) => println!("  removed stale {}", shown(project, p)),
         PendingFile::None => {}
     }
 }
@@ -407,7 +415,7 @@ fn baseline_diff(ids: &[String], profile: &str, reports: &Path) -> ExitCode {
     for spec in &specs {
         match baseline::diff_study(spec, reports, &dir, profile, ci) {
             Ok(d) => {
-                print_diff(&d, profile);
+                print_diff(&project, &d, profile);
                 failed |= d.diff.failed();
             }
             Err(e) => {
@@ -425,7 +433,8 @@ fn baseline_diff(ids: &[String], profile: &str, reports: &Path) -> ExitCode {
 }
 
 fn baseline_accept(ids: &[String], profile: &str) -> ExitCode {
-    let dir = project_dir().join(BASELINE_DIR);
+    let project = project_dir();
+    let dir = project.join(BASELINE_DIR);
     if let Err(e) = find_studies(ids, false) {
         eprintln!("error: {e}");
         return ExitCode::from(2);
@@ -450,7 +459,7 @@ fn baseline_accept(ids: &[String], profile: &str) -> ExitCode {
     }
     for id in &targets {
         match baseline::accept(&dir, id, profile, baseline::in_ci()) {
-            Ok(p) => println!("accepted {}", p.display()),
+            Ok(p) => println!("accepted {}", shown(&project, &p)),
             Err(e) => {
                 eprintln!("error: {e}");
                 return ExitCode::from(2);
