@@ -354,7 +354,7 @@ fn print_diff(project: &Path, d: &StudyDiff, profile: &str) {
     let improved = d.diff.count(Status::Improved);
     if improved > 0 {
         println!(
-            "  {improved} improved: review, then `esph baseline accept {} --profile {profile}` to              lock the improvement in",
+            "  {improved} improved: review, then `esph baseline accept {} --profile {profile}` to lock the improvement in",
             d.study
         );
     }

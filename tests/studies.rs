@@ -1,6 +1,9 @@
 //! Every study file has a registered study and vice versa, every referenced reference file
 //! exists, and every study's `quick` profile runs through the binary with all checks passing
-//! (the README's main command, `esph run all`, on a fresh output directory).
+//! (the README's main command, `esph run all`, on a fresh output directory). The same run is
+//! the CI accuracy gate: `esph baseline diff` (with `CI` set, so nothing is written) must find
+//! no `regressed` or `missing` metric for any study with a quick baseline file, and the summary
+//! must be written, with every claim test of a study that ran finding its metric.
 
 use esph::study::spec::StudySpec;
 use std::collections::BTreeSet;
@@ -33,6 +36,12 @@ fn every_toml_has_a_study_and_every_study_a_toml() {
         "studies/*.toml and the registry in src/studies/mod.rs differ"
     );
     assert!(!registered.is_empty());
+    assert!(
+        !registered.contains(esph::summary::SUMMARY_DIR),
+        "`summary` is the cross-study report's directory, not a study id"
+    );
+    esph::summary::SummarySpec::load(&root().join(esph::summary::SUMMARY_SPEC))
+        .unwrap_or_else(|e| panic!("{e}"));
 }
 
 #[test]
@@ -157,6 +166,28 @@ fn quick_profiles_run_and_pass() {
             "index.md:\n{index}"
         );
     }
+    assert!(
+        index.contains("[Summary](summary/report.md)"),
+        "index.md links the summary:\n{index}"
+    );
+    let summary = read(&out.join("summary/report.md"));
+    for needle in [
+        "## Claims",
+        "## Accuracy versus cost",
+        "## eSPH / SPH cost ratio",
+    ] {
+        assert!(summary.contains(needle), "summary lacks `{needle}`");
+    }
+    let claims = read(&out.join("summary/claims.csv"));
+    let ran: Vec<&str> = esph::studies::registry().iter().map(|s| s.id()).collect();
+    for line in claims.lines().skip(1) {
+        let study = line.split(',').nth(1).unwrap_or("");
+        assert!(
+            !ran.contains(&study) || !line.contains("no metric"),
+            "a claim test of `{study}`, which ran, selects nothing: fix studies/summary.toml\n{line}"
+        );
+    }
+    accuracy_gate(&out);
     let leftovers: Vec<_> = std::fs::read_dir(&out)
         .unwrap()
         .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
@@ -164,6 +195,55 @@ fn quick_profiles_run_and_pass() {
         .collect();
     assert!(leftovers.is_empty(), "temporary files left: {leftovers:?}");
     std::fs::remove_dir_all(&out).unwrap();
+}
+
+/// The accuracy regression gate: every registered study with a quick baseline file is
+/// compared with it; `regressed` or `missing` fails the build (so `.ci/run` does). `CI` is set
+/// so the diff writes no pending file into the work tree.
+fn accuracy_gate(out: &Path) {
+    let gated: Vec<&str> = esph::studies::registry()
+        .iter()
+        .map(|s| s.id())
+        .filter(|id| {
+            root()
+                .join(format!("tests/baselines/{id}.quick.csv"))
+                .is_file()
+        })
+        .collect();
+    assert!(
+        !gated.is_empty(),
+        "no quick baseline files: the gate gates nothing"
+    );
+    let diff = Command::new(env!("CARGO_BIN_EXE_esph"))
+        .current_dir(root())
+        .env("CI", "1")
+        .args(["baseline", "diff"])
+        .args(&gated)
+        .args(["--profile", "quick", "--reports"])
+        .arg(out)
+        .output()
+        .expect("binary runs");
+    let stdout = String::from_utf8_lossy(&diff.stdout);
+    let stderr = String::from_utf8_lossy(&diff.stderr);
+    let bad: Vec<&str> = stdout
+        .lines()
+        .filter(|l| {
+            l.trim_start().starts_with("regressed") || l.trim_start().starts_with("missing")
+        })
+        .collect();
+    assert!(
+        diff.status.code() == Some(0) && bad.is_empty(),
+        "accuracy regression against tests/baselines/ (if intended: `esph run all`, \
+         `esph baseline diff`, review the .new files, `esph baseline accept`):\n{}\n\
+         stdout:\n{stdout}\nstderr:\n{stderr}",
+        bad.join("\n")
+    );
+    for id in &gated {
+        assert!(
+            stdout.contains(&format!("{id} [quick] vs tests/baselines/{id}.quick.csv")),
+            "{id} was not compared:\n{stdout}"
+        );
+    }
 }
 
 #[test]

@@ -300,7 +300,7 @@ impl Status {
 
 impl fmt::Display for Status {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(match self {
+        f.pad(match self {
             Status::Unchanged => "unchanged",
             Status::Improved => "improved",
             Status::Regressed => "regressed",

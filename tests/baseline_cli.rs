@@ -1,0 +1,230 @@
+//! The baseline gate can fail: in a scratch copy of the project, a perturbed metric is
+//! `regressed`, a removed one `missing` (exit status 1), an improvement passes with a
+//! reminder; with `CI` set nothing is written and `accept` is refused; a pending file is
+//! accepted and then the diff is clean; a report of the wrong profile is bad input.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// Runs the binary in `cwd`; `ci` sets or removes the `CI` variable.
+fn esph(cwd: &Path, ci: bool, args: &[&str]) -> Output {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_esph"));
+    c.current_dir(cwd).args(args);
+    if ci {
+        c.env("CI", "1");
+    } else {
+        c.env_remove("CI");
+    }
+    c.output().expect("binary runs")
+}
+
+fn text(o: &Output) -> String {
+    format!(
+        "status {:?}\nstdout:\n{}\nstderr:\n{}",
+        o.status.code(),
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    )
+}
+
+fn copy_dir(from: &Path, to: &Path) {
+    std::fs::create_dir_all(to).unwrap();
+    for e in std::fs::read_dir(from).unwrap() {
+        let p = e.unwrap().path();
+        if p.is_file() {
+            std::fs::copy(&p, to.join(p.file_name().unwrap())).unwrap();
+        }
+    }
+}
+
+/// A scratch project with the real study files and accepted baselines, and a fresh quick
+/// report of `gradient-accuracy` (the cheapest study) in `<scratch>/out`.
+fn scratch_with_report(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("esph-baseline-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    copy_dir(&root().join("studies"), &d.join("studies"));
+    copy_dir(&root().join("tests/baselines"), &d.join("tests/baselines"));
+    let o = esph(
+        &d,
+        false,
+        &["run", "gradient-accuracy", "--jobs", "2", "--out", "out"],
+    );
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    d
+}
+
+const BASELINE: &str = "tests/baselines/gradient-accuracy.quick.csv";
+const PENDING: &str = "tests/baselines/gradient-accuracy.quick.csv.new";
+const CASE: &str = "group=convergence;dx=0.015625;a=1";
+
+/// Rewrites one metric of the report: `f(value)`, or removes the row when `f` gives None.
+fn edit_metric(d: &Path, case: &str, metric: &str, f: impl Fn(f64) -> Option<f64>) {
+    let p = d.join("out/gradient-accuracy/metrics.csv");
+    let prefix = format!("{case},{metric},");
+    let mut hit = false;
+    let out: Vec<String> = std::fs::read_to_string(&p)
+        .unwrap()
+        .lines()
+        .filter_map(|l| match l.strip_prefix(&prefix) {
+            Some(v) => {
+                hit = true;
+                f(v.parse().unwrap()).map(|x| format!("{prefix}{x:?}"))
+            }
+            None => Some(l.to_string()),
+        })
+        .collect();
+    assert!(hit, "no row {prefix}");
+    std::fs::write(&p, out.join("\n") + "\n").unwrap();
+}
+
+fn diff(d: &Path, ci: bool) -> Output {
+    esph(
+        d,
+        ci,
+        &["baseline", "diff", "gradient-accuracy", "--reports", "out"],
+    )
+}
+
+#[test]
+fn a_fresh_run_is_unchanged_and_writes_nothing() {
+    let d = scratch_with_report("fresh");
+    let o = diff(&d, false);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        out.contains("22 unchanged, 0 improved, 0 regressed, 0 new, 0 missing"),
+        "{out}"
+    );
+    assert!(!d.join(PENDING).exists());
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+#[test]
+fn regressed_and_missing_fail_and_ci_writes_nothing() {
+    let d = scratch_with_report("regress");
+    let accepted = std::fs::read_to_string(d.join(BASELINE)).unwrap();
+    // 1 % worse: far outside rel_tol 1e-9, far inside any physical tolerance.
+    edit_metric(&d, CASE, "l2.corrected.sincos", |v| Some(v * 1.01));
+    edit_metric(&d, CASE, "pair_evaluations", |_| None);
+
+    let o = diff(&d, true);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        out.contains(&format!("regressed  l2.corrected.sincos [{CASE}]")),
+        "{out}"
+    );
+    assert!(
+        out.contains(&format!("missing    pair_evaluations [{CASE}]")),
+        "{out}"
+    );
+    assert!(out.contains("CI is set: not writing"), "{out}");
+    assert!(!d.join(PENDING).exists(), "CI=1 writes no pending file");
+    let o = esph(&d, true, &["baseline", "accept", "gradient-accuracy"]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(text(&o).contains("CI"), "{}", text(&o));
+    assert_eq!(
+        std::fs::read_to_string(d.join(BASELINE)).unwrap(),
+        accepted,
+        "CI=1 leaves the baseline as it was"
+    );
+
+    let o = diff(&d, false);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    let pending = std::fs::read_to_string(d.join(PENDING)).expect("pending file written");
+    assert!(!pending.contains(&format!("{CASE},pair_evaluations,")));
+    assert_eq!(
+        accepted.lines().count() - 1,
+        pending.lines().count(),
+        "the missing row is dropped, nothing else"
+    );
+    let o = esph(&d, false, &["baseline", "accept"]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    assert!(!d.join(PENDING).exists());
+    assert_eq!(std::fs::read_to_string(d.join(BASELINE)).unwrap(), pending);
+    let o = diff(&d, false);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "accepted: clean again\n{}",
+        text(&o)
+    );
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+#[test]
+fn improvements_pass_with_a_reminder_and_the_direction_matters() {
+    let d = scratch_with_report("improve");
+    edit_metric(&d, CASE, "l2.corrected.sincos", |v| Some(v * 0.99));
+    let order_case = "group=convergence;a=1;estimator=corrected;field=sincos";
+    edit_metric(&d, order_case, "order", |v| Some(v - 0.01));
+    let o = diff(&d, false);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        out.contains(&format!("improved   l2.corrected.sincos [{CASE}]")),
+        "{out}"
+    );
+    assert!(
+        out.contains(&format!("regressed  order [{order_case}]")),
+        "a lower order is worse (direction = higher): {out}"
+    );
+    assert!(out.contains("to lock the improvement in"), "{out}");
+    edit_metric(&d, order_case, "order", |v| Some(v + 0.01));
+    let o = diff(&d, false);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "improved alone passes\n{}",
+        text(&o)
+    );
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+#[test]
+fn bad_input_exits_2() {
+    let d = scratch_with_report("bad-input");
+    let o = esph(
+        &d,
+        false,
+        &[
+            "baseline",
+            "diff",
+            "gradient-accuracy",
+            "--profile",
+            "full",
+            "--reports",
+            "out",
+        ],
+    );
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(text(&o).contains("profile"), "{}", text(&o));
+    let o = esph(&d, false, &["baseline", "diff", "no-such-study"]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    let o = esph(
+        &d,
+        false,
+        &["baseline", "diff", "surface", "--reports", "out"],
+    );
+    assert_eq!(o.status.code(), Some(2), "no report yet\n{}", text(&o));
+    assert!(text(&o).contains("esph run surface"), "{}", text(&o));
+    let spec = d.join("studies/gradient-accuracy.toml");
+    let t = std::fs::read_to_string(&spec).unwrap();
+    std::fs::write(
+        &spec,
+        t.replace("direction = \"higher\"", "direction = \"up\""),
+    )
+    .unwrap();
+    let o = diff(&d, false);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(
+        text(&o).contains("gradient-accuracy.toml") && text(&o).contains("lower"),
+        "the file and the allowed values are named\n{}",
+        text(&o)
+    );
+    std::fs::remove_dir_all(&d).unwrap();
+}
