@@ -83,10 +83,10 @@ pub enum Command {
 /// `esph baseline …`.
 #[derive(Subcommand, Debug)]
 pub enum BaselineCommand {
-    /// Compare the latest reports with tests/baselines/<study>.<profile>.csv; a difference
-    /// writes <file>.new (not when CI is set).
+    /// Compare the latest reports with `tests/baselines/<study>.<profile>.csv`; a difference
+    /// writes `<file>.new` (not when `CI` is set).
     Diff {
-        /// Study ids (default: every study with [[baselines]] or a baseline file).
+        /// Study ids (default: every study with `[[baselines]]` or a baseline file).
         studies: Vec<String>,
         /// Profile of the baseline (the reports must be of this profile).
         #[arg(long, default_value = "quick")]
@@ -95,7 +95,7 @@ pub enum BaselineCommand {
         #[arg(long, default_value = "reports")]
         reports: PathBuf,
     },
-    /// Promote pending <file>.new baselines (refused when CI is set).
+    /// Promote pending `<file>.new` baselines (refused when `CI` is set).
     Accept {
         /// Study ids (default: every pending file of the profile).
         studies: Vec<String>,
