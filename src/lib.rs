@@ -17,6 +17,8 @@
 
 pub mod kernel;
 pub mod math;
+pub mod neighbour;
+pub mod particles;
 pub mod quadrature;
 pub mod rng;
 pub mod smoothing;

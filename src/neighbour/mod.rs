@@ -1,0 +1,276 @@
+//! Neighbour search: a uniform cell grid with counting sort by cell, periodic aware, and the
+//! brute-force oracle it is tested against.
+//!
+//! A pair `(i, j)` is a neighbour when `|r_ij| < max(a_i, a_j)·h` (the ball that contains both
+//! kernel supports; for eSPH `a ≤ a_max`), with `r_ij = x_i − x_j` taken as the minimum image
+//! in periodic directions. [`Prune::Support`] keeps only pairs that lie inside at least one
+//! of the two actual kernel supports (`q_i < h` or `q_j < h`), which is exact for every pair
+//! rule whose kernels vanish outside both supports (`own`, `average`, `per_term`).
+//!
+//! Lists are stored in CSR form per fixed-size chunk of query particles ([`CHUNK`]): each
+//! chunk is filled by one rayon task (gather style: a task writes only its own chunk, no
+//! atomics), and within a particle the neighbours come in a fixed order (stencil cells in
+//! lexicographic order, particles in a cell by index). The lists are therefore identical for
+//! any thread count, and every sum taken over them in list order is bit-reproducible.
+//!
+//! Entry points: [`Domain`], [`Roles`], [`CellGrid::search`], [`NeighbourLists`],
+//! [`brute_force`].
+
+mod brute;
+mod grid;
+
+pub use brute::brute_force;
+pub use grid::CellGrid;
+
+use crate::math::Vector;
+use std::fmt;
+
+/// Query particles per chunk of the neighbour lists (and per task of every solver pass).
+pub const CHUNK: usize = 128;
+
+/// The simulation box: `[lo, hi)` in each direction, optionally periodic.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Domain<const D: usize> {
+    /// Lower corner.
+    pub lo: Vector<D>,
+    /// Upper corner.
+    pub hi: Vector<D>,
+    /// Periodic directions.
+    pub periodic: [bool; D],
+}
+
+impl<const D: usize> Domain<D> {
+    /// A box, not periodic.
+    pub fn new(lo: Vector<D>, hi: Vector<D>) -> Self {
+        Self {
+            lo,
+            hi,
+            periodic: [false; D],
+        }
+    }
+
+    /// The same box with the given periodic directions.
+    pub fn with_periodic(mut self, periodic: [bool; D]) -> Self {
+        self.periodic = periodic;
+        self
+    }
+
+    /// Edge length in direction `d`.
+    #[inline]
+    pub fn length(&self, d: usize) -> f64 {
+        self.hi[d] - self.lo[d]
+    }
+
+    /// The minimum image of a difference vector whose components are below one box length
+    /// (true for two positions inside the box).
+    #[inline]
+    pub fn min_image(&self, mut r: Vector<D>) -> Vector<D> {
+        for d in 0..D {
+            if self.periodic[d] {
+                let l = self.length(d);
+                if r[d] > 0.5 * l {
+                    r[d] -= l;
+                } else if r[d] < -0.5 * l {
+                    r[d] += l;
+                }
+            }
+        }
+        r
+    }
+
+    /// Wraps a position into `[lo, hi)` in the periodic directions.
+    #[inline]
+    pub fn wrap(&self, mut x: Vector<D>) -> Vector<D> {
+        for d in 0..D {
+            if self.periodic[d] {
+                let l = self.length(d);
+                if x[d] >= self.hi[d] || x[d] < self.lo[d] {
+                    x[d] -= l * ((x[d] - self.lo[d]) / l).floor();
+                    if x[d] >= self.hi[d] {
+                        x[d] = self.lo[d];
+                    }
+                }
+            }
+        }
+        x
+    }
+
+    /// Whether `x` lies inside the box in the non-periodic directions.
+    #[inline]
+    pub fn contains(&self, x: &Vector<D>) -> bool {
+        (0..D).all(|d| self.periodic[d] || (x[d] >= self.lo[d] && x[d] < self.hi[d]))
+    }
+}
+
+/// Which particles see which: particles `[0, n_sources)` can be neighbours; queries
+/// `[0, n_full)` see every source, queries `[n_full, len)` see only sources `[0, n_full)`
+/// (walls and probes need only their fluid neighbours).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Roles {
+    /// Particles that can appear in lists.
+    pub n_sources: usize,
+    /// Queries that see all sources.
+    pub n_full: usize,
+}
+
+impl Roles {
+    /// Every particle sees every other.
+    pub fn all(n: usize) -> Self {
+        Self {
+            n_sources: n,
+            n_full: n,
+        }
+    }
+
+    /// Whether query `i` keeps source `j`.
+    #[inline]
+    pub fn keeps(&self, i: usize, j: usize) -> bool {
+        i != j && (i < self.n_full || j < self.n_full)
+    }
+}
+
+/// Which pairs to keep.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Prune {
+    /// `|r| < max(a_i, a_j)·h`.
+    Ball,
+    /// `|r| < max(a_i, a_j)·h` and (`q_i(r) < h` or `q_j(r) < h`).
+    Support,
+}
+
+/// One neighbour of a query particle `i`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Neighbour<const D: usize> {
+    /// `r_ij = x_i − x_j` (minimum image).
+    pub r: Vector<D>,
+    /// Index `j`.
+    pub j: u32,
+}
+
+/// CSR lists of one chunk of query particles.
+#[derive(Clone, Debug, Default)]
+pub struct ChunkLists<const D: usize> {
+    /// `offsets[k]..offsets[k + 1]` indexes `entries` for the chunk's `k`-th particle.
+    pub offsets: Vec<u32>,
+    /// The neighbours, particle after particle.
+    pub entries: Vec<Neighbour<D>>,
+}
+
+impl<const D: usize> ChunkLists<D> {
+    /// The neighbours of the chunk's `k`-th particle.
+    #[inline]
+    pub fn of(&self, k: usize) -> &[Neighbour<D>] {
+        &self.entries[self.offsets[k] as usize..self.offsets[k + 1] as usize]
+    }
+}
+
+/// Neighbour lists of every query particle, in chunks of [`CHUNK`].
+#[derive(Clone, Debug, Default)]
+pub struct NeighbourLists<const D: usize> {
+    /// One CSR block per chunk of [`CHUNK`] query particles.
+    pub chunks: Vec<ChunkLists<D>>,
+    n: usize,
+}
+
+impl<const D: usize> NeighbourLists<D> {
+    /// Number of query particles.
+    pub fn len(&self) -> usize {
+        self.n
+    }
+
+    /// Whether there are no query particles.
+    pub fn is_empty(&self) -> bool {
+        self.n == 0
+    }
+
+    /// The neighbours of particle `i`.
+    #[inline]
+    pub fn of(&self, i: usize) -> &[Neighbour<D>] {
+        self.chunks[i / CHUNK].of(i % CHUNK)
+    }
+
+    /// Total number of neighbours of particles `range`.
+    pub fn pairs_in(&self, range: std::ops::Range<usize>) -> usize {
+        range.map(|i| self.of(i).len()).sum()
+    }
+
+    /// Heap bytes held.
+    pub fn heap_bytes(&self) -> usize {
+        self.chunks
+            .iter()
+            .map(|c| {
+                c.offsets.capacity() * 4
+                    + c.entries.capacity() * std::mem::size_of::<Neighbour<D>>()
+            })
+            .sum::<usize>()
+            + self.chunks.capacity() * std::mem::size_of::<ChunkLists<D>>()
+    }
+
+    /// Prepares `n` query particles worth of (cleared) chunks, keeping buffers.
+    fn reset(&mut self, n: usize) {
+        self.n = n;
+        self.chunks
+            .resize_with(n.div_ceil(CHUNK), ChunkLists::default);
+    }
+}
+
+/// Why a search cannot run.
+#[derive(Clone, Debug, PartialEq)]
+pub enum NeighbourError {
+    /// A periodic direction shorter than twice the reach: the minimum image is ambiguous.
+    PeriodTooShort {
+        /// Direction.
+        dim: usize,
+        /// Box length.
+        length: f64,
+        /// Search reach `max a · h`.
+        reach: f64,
+    },
+    /// The reach is not finite and positive.
+    BadReach(f64),
+    /// A position is not finite.
+    NonFinitePosition(usize),
+    /// More particles than `u32` indices.
+    TooManyParticles(usize),
+}
+
+impl fmt::Display for NeighbourError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            NeighbourError::PeriodTooShort { dim, length, reach } => write!(
+                f,
+                "periodic direction {dim} has length {length} < 2 × reach {reach}"
+            ),
+            NeighbourError::BadReach(r) => write!(f, "search reach {r} is not finite and > 0"),
+            NeighbourError::NonFinitePosition(i) => {
+                write!(f, "particle {i} has a non-finite position")
+            }
+            NeighbourError::TooManyParticles(n) => write!(f, "{n} particles exceed u32 indices"),
+        }
+    }
+}
+
+impl std::error::Error for NeighbourError {}
+
+/// Whether a pair at `r` is kept, given the two shapes (shared by the grid and the oracle).
+#[inline]
+pub(crate) fn accept<const D: usize, S: crate::smoothing::KernelShape<D>>(
+    r: &Vector<D>,
+    si: &S,
+    sj: &S,
+    h: f64,
+    prune: Prune,
+) -> bool {
+    let reach = si.a().max(sj.a()) * h;
+    let r2 = r.norm_squared();
+    if r2 >= reach * reach {
+        return false;
+    }
+    match prune {
+        Prune::Ball => true,
+        Prune::Support => {
+            let h2 = h * h;
+            si.q2(r) < h2 || sj.q2(r) < h2
+        }
+    }
+}

@@ -1,0 +1,295 @@
+//! The cell grid against the brute-force oracle: periodic and not, isotropic and ellipsoidal,
+//! pruned and not, with restricted roles, and the degenerate cases; plus bit-identical lists
+//! for 1 and 2 threads.
+
+use esph::math::Vector;
+use esph::neighbour::{
+    CellGrid, Domain, Neighbour, NeighbourError, NeighbourLists, Prune, Roles, brute_force,
+};
+use esph::rng::SplitMix64;
+use esph::smoothing::{Ellipsoid, Isotropic, KernelShape};
+
+fn cloud<const D: usize>(n: usize, domain: &Domain<D>, seed: u64) -> Vec<Vector<D>> {
+    let mut g = SplitMix64::new(seed);
+    (0..n)
+        .map(|_| Vector::<D>::from_fn(|d, _| g.range(domain.lo[d], domain.hi[d])))
+        .collect()
+}
+
+fn ellipsoids<const D: usize>(n: usize, a_max: f64, seed: u64) -> Vec<Ellipsoid<D>> {
+    let mut g = SplitMix64::new(seed);
+    (0..n)
+        .map(|_| {
+            let a = if g.uniform() < 0.2 {
+                1.0
+            } else {
+                g.range(1.0, a_max)
+            };
+            let dir = Vector::<D>::from_fn(|_, _| g.range(-1.0, 1.0));
+            Ellipsoid::from_axes(a, &dir)
+        })
+        .collect()
+}
+
+/// The grid's lists, sorted by `j`, must equal the oracle's exactly (same `r` bits).
+fn check<const D: usize, S: KernelShape<D>>(
+    domain: Domain<D>,
+    x: &[Vector<D>],
+    shapes: &[S],
+    h: f64,
+    roles: Roles,
+    prune: Prune,
+) -> usize {
+    let mut grid = CellGrid::new(domain);
+    let mut lists = NeighbourLists::default();
+    grid.search(x, shapes, h, roles, prune, &mut lists).unwrap();
+    let oracle = brute_force(&domain, x, shapes, h, roles, prune);
+    assert_eq!(lists.len(), x.len());
+    let mut pairs = 0;
+    for (i, expected) in oracle.iter().enumerate() {
+        let mut got: Vec<Neighbour<D>> = lists.of(i).to_vec();
+        got.sort_by_key(|n| n.j);
+        assert_eq!(&got, expected, "particle {i}");
+        pairs += got.len();
+    }
+    pairs
+}
+
+fn unit_box<const D: usize>() -> Domain<D> {
+    Domain::new(Vector::<D>::zeros(), Vector::<D>::repeat(1.0))
+}
+
+#[test]
+fn isotropic_open_box_matches_brute_force_2d_and_3d() {
+    let d2 = unit_box::<2>();
+    let x = cloud(600, &d2, 1);
+    assert!(
+        check(
+            d2,
+            &x,
+            &vec![Isotropic; 600],
+            0.07,
+            Roles::all(600),
+            Prune::Ball
+        ) > 1000
+    );
+    let d3 = unit_box::<3>();
+    let x = cloud(800, &d3, 2);
+    assert!(
+        check(
+            d3,
+            &x,
+            &vec![Isotropic; 800],
+            0.15,
+            Roles::all(800),
+            Prune::Ball
+        ) > 1000
+    );
+}
+
+#[test]
+fn periodic_boxes_match_brute_force() {
+    for periodic in [[true, true], [true, false], [false, true]] {
+        let d = unit_box::<2>().with_periodic(periodic);
+        let x = cloud(500, &d, 3);
+        let pairs = check(
+            d,
+            &x,
+            &vec![Isotropic; 500],
+            0.08,
+            Roles::all(500),
+            Prune::Ball,
+        );
+        assert!(pairs > 1000);
+    }
+    let d = unit_box::<3>().with_periodic([true, true, true]);
+    let x = cloud(700, &d, 4);
+    check(
+        d,
+        &x,
+        &vec![Isotropic; 700],
+        0.16,
+        Roles::all(700),
+        Prune::Ball,
+    );
+}
+
+#[test]
+fn periodic_wraparound_pairs_are_found() {
+    let d = unit_box::<2>().with_periodic([true, false]);
+    let x = vec![Vector::<2>::new(0.01, 0.5), Vector::<2>::new(0.99, 0.5)];
+    let pairs = check(d, &x, &vec![Isotropic; 2], 0.05, Roles::all(2), Prune::Ball);
+    assert_eq!(pairs, 2);
+    let mut grid = CellGrid::new(d);
+    let mut lists = NeighbourLists::default();
+    grid.search(
+        &x,
+        &[Isotropic; 2],
+        0.05,
+        Roles::all(2),
+        Prune::Ball,
+        &mut lists,
+    )
+    .unwrap();
+    assert!((lists.of(0)[0].r[0] - 0.02).abs() < 1e-12);
+}
+
+#[test]
+fn ellipsoidal_shapes_match_brute_force_ball_and_support() {
+    for periodic in [[false, false], [true, true]] {
+        let d = unit_box::<2>().with_periodic(periodic);
+        let x = cloud(700, &d, 5);
+        let s = ellipsoids::<2>(700, 1.8, 6);
+        let ball = check(d, &x, &s, 0.06, Roles::all(700), Prune::Ball);
+        let support = check(d, &x, &s, 0.06, Roles::all(700), Prune::Support);
+        assert!(
+            support < ball,
+            "pruning must remove pairs: {support} vs {ball}"
+        );
+    }
+    let d = unit_box::<3>().with_periodic([true, false, true]);
+    let x = cloud(900, &d, 7);
+    let s = ellipsoids::<3>(900, 1.8, 8);
+    check(d, &x, &s, 0.12, Roles::all(900), Prune::Ball);
+    check(d, &x, &s, 0.12, Roles::all(900), Prune::Support);
+}
+
+#[test]
+fn restricted_roles_match_brute_force() {
+    let d = unit_box::<2>();
+    let x = cloud(400, &d, 9);
+    let roles = Roles {
+        n_sources: 300,
+        n_full: 200,
+    };
+    check(d, &x, &vec![Isotropic; 400], 0.1, roles, Prune::Ball);
+    check(
+        d,
+        &x,
+        &ellipsoids::<2>(400, 1.5, 10),
+        0.1,
+        roles,
+        Prune::Support,
+    );
+}
+
+#[test]
+fn degenerate_cases() {
+    let d = unit_box::<2>();
+    // Empty.
+    let mut grid = CellGrid::new(d);
+    let mut lists = NeighbourLists::default();
+    grid.search::<Isotropic>(&[], &[], 0.1, Roles::all(0), Prune::Ball, &mut lists)
+        .unwrap();
+    assert!(lists.is_empty());
+    // Single particle.
+    let x = vec![Vector::<2>::new(0.5, 0.5)];
+    assert_eq!(
+        check(d, &x, &[Isotropic], 0.1, Roles::all(1), Prune::Ball),
+        0
+    );
+    // All in one cell.
+    let x: Vec<_> = cloud(60, &d, 11).iter().map(|p| p * 0.01).collect();
+    assert_eq!(
+        check(
+            d,
+            &x,
+            &vec![Isotropic; 60],
+            0.1,
+            Roles::all(60),
+            Prune::Ball
+        ),
+        60 * 59
+    );
+    // On cell boundaries: a lattice with spacing exactly the reach, plus half spacing.
+    let x: Vec<_> = (0..=20)
+        .flat_map(|i| (0..=20).map(move |j| Vector::<2>::new(i as f64 * 0.05, j as f64 * 0.05)))
+        .filter(|p| p[0] < 1.0 && p[1] < 1.0)
+        .collect();
+    let n = x.len();
+    check(d, &x, &vec![Isotropic; n], 0.1, Roles::all(n), Prune::Ball);
+    check(
+        d.with_periodic([true, true]),
+        &x,
+        &vec![Isotropic; n],
+        0.1,
+        Roles::all(n),
+        Prune::Ball,
+    );
+    check(d, &x, &vec![Isotropic; n], 0.05, Roles::all(n), Prune::Ball);
+    // Outside the box in an open direction: clamped into the edge cells, still exact.
+    let mut x = cloud(100, &d, 12);
+    x.push(Vector::<2>::new(1.3, 0.5));
+    x.push(Vector::<2>::new(-0.2, -0.3));
+    check(
+        d,
+        &x,
+        &vec![Isotropic; 102],
+        0.4,
+        Roles::all(102),
+        Prune::Ball,
+    );
+    // Periodic box with only two and one cells per direction.
+    let dp = d.with_periodic([true, true]);
+    let x = cloud(80, &dp, 13);
+    check(
+        dp,
+        &x,
+        &vec![Isotropic; 80],
+        0.4,
+        Roles::all(80),
+        Prune::Ball,
+    );
+    check(
+        dp,
+        &x,
+        &vec![Isotropic; 80],
+        0.5,
+        Roles::all(80),
+        Prune::Ball,
+    );
+}
+
+#[test]
+fn too_short_period_is_an_error() {
+    let d = unit_box::<2>().with_periodic([true, false]);
+    let mut grid = CellGrid::new(d);
+    let mut lists = NeighbourLists::default();
+    let err = grid
+        .search(
+            &cloud(10, &d, 14),
+            &[Isotropic; 10],
+            0.6,
+            Roles::all(10),
+            Prune::Ball,
+            &mut lists,
+        )
+        .unwrap_err();
+    assert!(matches!(err, NeighbourError::PeriodTooShort { dim: 0, .. }));
+}
+
+#[test]
+fn one_and_two_threads_give_identical_lists() {
+    let d = unit_box::<2>().with_periodic([true, false]);
+    let x = cloud(5000, &d, 15);
+    let s = ellipsoids::<2>(5000, 1.8, 16);
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            let mut grid = CellGrid::new(d);
+            let mut lists = NeighbourLists::default();
+            grid.search(&x, &s, 0.03, Roles::all(5000), Prune::Support, &mut lists)
+                .unwrap();
+            (0..5000).map(|i| lists.of(i).to_vec()).collect::<Vec<_>>()
+        })
+    };
+    let (one, two) = (run(1), run(2));
+    assert!(one.iter().map(Vec::len).sum::<usize>() > 10_000);
+    assert_eq!(
+        one, two,
+        "lists (including order) must not depend on the thread count"
+    );
+}
