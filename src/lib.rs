@@ -15,10 +15,13 @@
 //! - [`quadrature`]: adaptive Gauss–Kronrod and ball integration (the normalisation oracle).
 //! - [`rng`]: SplitMix64, a version-stable seeded generator.
 
+pub mod diagnostics;
 pub mod kernel;
 pub mod math;
+pub mod method;
 pub mod neighbour;
 pub mod particles;
 pub mod quadrature;
 pub mod rng;
+pub mod scene;
 pub mod smoothing;

@@ -40,6 +40,8 @@ pub struct Particles<const D: usize> {
     pub p: Vec<f64>,
     /// Long semi-axis factor `a` of the kernel shape this step (1 for SPH).
     pub a: Vec<f64>,
+    /// Stable identity: the particle's index at creation (particles are reordered by cell).
+    pub id: Vec<u32>,
     n_fluid: usize,
     n_wall: usize,
 }
@@ -54,6 +56,7 @@ impl<const D: usize> Particles<D> {
             rho: Vec::new(),
             p: Vec::new(),
             a: Vec::new(),
+            id: Vec::new(),
             n_fluid: 0,
             n_wall: 0,
         }
@@ -79,6 +82,8 @@ impl<const D: usize> Particles<D> {
         self.rho.insert(at, rho);
         self.p.insert(at, 0.0);
         self.a.insert(at, 1.0);
+        let id = self.id.len() as u32;
+        self.id.insert(at, id);
     }
 
     /// Number of particles of every kind.
@@ -137,6 +142,7 @@ impl<const D: usize> Particles<D> {
         apply(&mut self.rho, start, order, &mut scratch.scalars);
         apply(&mut self.p, start, order, &mut scratch.scalars);
         apply(&mut self.a, start, order, &mut scratch.scalars);
+        apply(&mut self.id, start, order, &mut scratch.ids);
     }
 
     /// Heap bytes held by the particle arrays.
@@ -145,6 +151,7 @@ impl<const D: usize> Particles<D> {
         let s = std::mem::size_of::<f64>();
         (self.x.capacity() + self.v.capacity()) * v
             + (self.m.capacity() + self.rho.capacity() + self.p.capacity() + self.a.capacity()) * s
+            + self.id.capacity() * 4
     }
 }
 
@@ -153,6 +160,7 @@ impl<const D: usize> Particles<D> {
 pub struct PermuteScratch<const D: usize> {
     vectors: Vec<Vector<D>>,
     scalars: Vec<f64>,
+    ids: Vec<u32>,
 }
 
 #[cfg(test)]
@@ -170,6 +178,7 @@ mod tests {
         assert_eq!((p.n_fluid(), p.n_wall(), p.n_probe()), (2, 1, 1));
         let xs: Vec<f64> = p.x.iter().map(|x| x[0]).collect();
         assert_eq!(xs, vec![3.0, 4.0, 1.0, 2.0]);
+        assert_eq!(p.id, vec![2, 3, 0, 1]);
         assert_eq!(p.kind(0), Kind::Fluid);
         assert_eq!(p.kind(2), Kind::Wall);
         assert_eq!(p.kind(3), Kind::Probe);
@@ -177,5 +186,6 @@ mod tests {
         p.permute_range(0, &[1, 0], &mut scratch);
         assert_eq!(p.x[0][0], 4.0);
         assert_eq!(p.x[1][0], 3.0);
+        assert_eq!(&p.id[..2], &[3, 2]);
     }
 }

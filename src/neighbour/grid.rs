@@ -108,22 +108,15 @@ impl<const D: usize> CellGrid<D> {
         }
         for d in 0..D {
             let l = self.domain.length(d);
-            if self.domain.periodic[d] {
-                if l < 2.0 * reach {
-                    return Err(NeighbourError::PeriodTooShort {
-                        dim: d,
-                        length: l,
-                        reach,
-                    });
-                }
-                // An integer number of cells, each at least `reach` wide.
-                self.dims[d] = ((l / reach).floor() as usize).max(1);
-                self.inv_cell[d] = self.dims[d] as f64 / l;
-            } else {
-                self.dims[d] = ((l / reach).ceil() as usize).max(1);
-                self.inv_cell[d] = 1.0 / reach;
+            if self.domain.periodic[d] && l < 2.0 * reach {
+                return Err(NeighbourError::PeriodTooShort {
+                    dim: d,
+                    length: l,
+                    reach,
+                });
             }
         }
+        self.set_dims(reach);
         self.bin(&x[..roles.n_sources]);
 
         out.reset(x.len());
@@ -143,6 +136,28 @@ impl<const D: usize> CellGrid<D> {
                 }
             });
         Ok(())
+    }
+
+    /// Bins `x` into cells of width at least `reach` and returns their indices in cell order
+    /// (stable): the permutation used to keep particles sorted by cell.
+    pub fn order_by_cell(&mut self, x: &[Vector<D>], reach: f64) -> &[u32] {
+        self.set_dims(reach);
+        self.bin(x);
+        &self.sorted
+    }
+
+    fn set_dims(&mut self, reach: f64) {
+        for d in 0..D {
+            let l = self.domain.length(d);
+            if self.domain.periodic[d] {
+                // An integer number of cells, each at least `reach` wide.
+                self.dims[d] = ((l / reach).floor() as usize).max(1);
+                self.inv_cell[d] = self.dims[d] as f64 / l;
+            } else {
+                self.dims[d] = ((l / reach).ceil() as usize).max(1);
+                self.inv_cell[d] = 1.0 / reach;
+            }
+        }
     }
 
     /// Counting sort of the sources by cell.

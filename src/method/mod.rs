@@ -1,0 +1,343 @@
+//! The method specification and the time-stepping solver for SPH and eSPH.
+//!
+//! A [`Method`] is data (serde, internally tagged by `method = "sph" | "esph"`, unknown
+//! fields rejected) that selects each term by name:
+//!
+//! | term | options | default |
+//! | --- | --- | --- |
+//! | `density` | [`Density::Summation`] (any kernel), [`Density::Continuity`] | summation, poly6 |
+//! | `eos` | [`Eos::Linear`] (Müller 2003), [`Eos::Tait`] (Becker & Teschner 2007) | Tait, c₀ = 62.6 |
+//! | `pressure` | [`PressureForm::Muller2003`], [`PressureForm::Monaghan1992`] (`p/ρ²`) | Müller, spiky |
+//! | `viscosity` | [`Viscosity::Muller2003`], [`Viscosity::Morris1997`], [`Viscosity::Monaghan1992`] | none |
+//! | eSPH only | `gain`, `a_max`, `pair_rule`, `viscosity_mode` | 1, 1.8, average, metric |
+//!
+//! ```toml
+//! method = "esph"
+//! gain = 20.0
+//! density = { kind = "summation", kernel = "poly6" }
+//! eos = { kind = "tait", sound = { c0 = 62.6 } }
+//! pressure = { form = "muller2003", kernel = "spiky" }
+//! viscosity = { kind = "muller2003", nu = 1e-6 }
+//! ```
+//!
+//! SPH is eSPH with `a ≡ 1`: the solver is generic over the kernel shape ([`SolverShape`]),
+//! `Isotropic` for SPH (compile-time fast path), `Ellipsoid` for eSPH, and with `gain = 0`
+//! the two give bit-identical trajectories (tested).
+//!
+//! Entry points: [`Method`], [`RunConfig`], [`Simulation`] (run-time dispatch over the
+//! shape), [`Solver`] (the generic engine), and the term modules [`eos`], [`viscosity`],
+//! [`boundary`] (Adami, Hu & Adams 2012 walls) and [`integrator`].
+
+pub mod boundary;
+pub mod eos;
+pub mod integrator;
+mod shape;
+mod solver;
+pub mod viscosity;
+
+pub use boundary::WallCondition;
+pub use eos::{Eos, EquationOfState, SoundSpeed};
+pub use integrator::{Integrator, StepControl};
+pub use shape::SolverShape;
+pub use solver::{PassTimes, Simulation, Solver, SolverError};
+pub use viscosity::{Viscosity, ViscosityMode};
+
+use crate::kernel::KernelKind;
+use crate::smoothing::{PairRule, Stretch};
+use serde::{Deserialize, Serialize};
+
+fn poly6() -> KernelKind {
+    KernelKind::Poly6
+}
+fn spiky() -> KernelKind {
+    KernelKind::Spiky
+}
+
+/// How density is obtained.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum Density {
+    /// `ρ_i = Σ_j m_j W_ij` including the self term (Müller et al. 2003).
+    Summation {
+        /// Kernel (default poly6).
+        #[serde(default = "poly6")]
+        kernel: KernelKind,
+    },
+    /// `dρ_i/dt = Σ_j m_j v_ij · ∇W_ij` (Monaghan 1992), integrated with the velocity.
+    Continuity {
+        /// Kernel whose gradient is used (default poly6).
+        #[serde(default = "poly6")]
+        kernel: KernelKind,
+    },
+}
+
+impl Default for Density {
+    fn default() -> Self {
+        Density::Summation { kernel: poly6() }
+    }
+}
+
+impl Density {
+    /// The density kernel.
+    pub fn kernel(&self) -> KernelKind {
+        match *self {
+            Density::Summation { kernel } | Density::Continuity { kernel } => kernel,
+        }
+    }
+}
+
+/// The form of the pressure force.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PressureForm {
+    /// Müller et al. 2003 symmetric mean pressure:
+    /// `a_i = −(1/ρ_i) Σ_j (m_j/ρ_j) (p_i g_i + p_j g_j)/2` (with `g_i = g_j = ∇W_ij`:
+    /// `−(1/ρ_i) Σ m_j (p_i + p_j)/(2ρ_j) ∇W_ij`).
+    #[default]
+    Muller2003,
+    /// Momentum-conserving `a_i = −Σ_j m_j (p_i/ρ_i² g_i + p_j/ρ_j² g_j)` (Monaghan 1992).
+    Monaghan1992,
+}
+
+/// The pressure force: form and gradient kernel.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Pressure {
+    /// The form.
+    #[serde(default)]
+    pub form: PressureForm,
+    /// Gradient kernel (default spiky, Desbrun & Gascuel 1996).
+    #[serde(default = "spiky")]
+    pub kernel: KernelKind,
+}
+
+impl Default for Pressure {
+    fn default() -> Self {
+        Self {
+            form: PressureForm::default(),
+            kernel: spiky(),
+        }
+    }
+}
+
+/// The terms shared by SPH and eSPH.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SphTerms {
+    /// Density.
+    #[serde(default)]
+    pub density: Density,
+    /// Equation of state.
+    #[serde(default)]
+    pub eos: Eos,
+    /// Pressure force.
+    #[serde(default)]
+    pub pressure: Pressure,
+    /// Viscosity.
+    #[serde(default)]
+    pub viscosity: Viscosity,
+}
+
+fn gain() -> f64 {
+    1.0
+}
+fn a_max() -> f64 {
+    1.8
+}
+
+/// eSPH: the SPH terms plus the shape options.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EsphTerms {
+    /// Density.
+    #[serde(default)]
+    pub density: Density,
+    /// Equation of state.
+    #[serde(default)]
+    pub eos: Eos,
+    /// Pressure force.
+    #[serde(default)]
+    pub pressure: Pressure,
+    /// Viscosity.
+    #[serde(default)]
+    pub viscosity: Viscosity,
+    /// Scale `gain` in `k = gain·|u|Δt/(2h)` (1: the literal reading).
+    #[serde(default = "gain")]
+    pub gain: f64,
+    /// Cap on `a` (default 1.8).
+    #[serde(default = "a_max")]
+    pub a_max: f64,
+    /// How two shapes share a pair.
+    #[serde(default)]
+    pub pair_rule: PairRule,
+    /// Viscous kernel under the transform.
+    #[serde(default)]
+    pub viscosity_mode: ViscosityMode,
+}
+
+impl Default for EsphTerms {
+    fn default() -> Self {
+        Self::from_sph(SphTerms::default(), Stretch::default())
+    }
+}
+
+impl EsphTerms {
+    /// eSPH with the given SPH terms and stretch, average rule, metric viscosity.
+    pub fn from_sph(t: SphTerms, stretch: Stretch) -> Self {
+        Self {
+            density: t.density,
+            eos: t.eos,
+            pressure: t.pressure,
+            viscosity: t.viscosity,
+            gain: stretch.gain,
+            a_max: stretch.a_max,
+            pair_rule: PairRule::default(),
+            viscosity_mode: ViscosityMode::default(),
+        }
+    }
+
+    /// The stretch parameters.
+    pub fn stretch(&self) -> Stretch {
+        Stretch {
+            gain: self.gain,
+            a_max: self.a_max,
+        }
+    }
+}
+
+/// A method: SPH or eSPH with its terms.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "method", rename_all = "snake_case")]
+pub enum Method {
+    /// Weakly compressible SPH.
+    Sph(SphTerms),
+    /// Ellipsoidal SPH.
+    Esph(EsphTerms),
+}
+
+impl Default for Method {
+    fn default() -> Self {
+        Method::Sph(SphTerms::default())
+    }
+}
+
+impl Method {
+    /// The shared terms.
+    pub fn terms(&self) -> SphTerms {
+        match *self {
+            Method::Sph(t) => t,
+            Method::Esph(e) => SphTerms {
+                density: e.density,
+                eos: e.eos,
+                pressure: e.pressure,
+                viscosity: e.viscosity,
+            },
+        }
+    }
+
+    /// `"sph"` or `"esph"`.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Method::Sph(_) => "sph",
+            Method::Esph(_) => "esph",
+        }
+    }
+}
+
+fn density_bound() -> f64 {
+    0.2
+}
+fn reorder_every() -> usize {
+    25
+}
+fn dt_collapse() -> f64 {
+    1e-3
+}
+
+/// Run parameters that are not part of the method.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RunConfig {
+    /// Time integrator.
+    #[serde(default)]
+    pub integrator: Integrator,
+    /// Step control.
+    #[serde(default)]
+    pub step: StepControl,
+    /// Wall condition.
+    #[serde(default)]
+    pub wall: WallCondition,
+    /// Stop as unstable when the compression `max (ρ/ρ₀ − 1)` exceeds this (default 0.2).
+    #[serde(default = "density_bound")]
+    pub density_error_bound: f64,
+    /// Stop as unstable when an adaptive `Δt` falls below this fraction of the first one
+    /// (default 1e-3).
+    #[serde(default = "dt_collapse")]
+    pub dt_collapse: f64,
+    /// Reorder particles by cell every this many steps (0: never; default 25).
+    #[serde(default = "reorder_every")]
+    pub reorder_every: usize,
+    /// Ramp gravity in over this time (Adami et al. 2012: `g(t) = g·½(sin((−½ + t/τ)π) + 1)`).
+    #[serde(default)]
+    pub gravity_ramp: Option<f64>,
+}
+
+impl Default for RunConfig {
+    fn default() -> Self {
+        Self {
+            integrator: Integrator::default(),
+            step: StepControl::default(),
+            wall: WallCondition::default(),
+            density_error_bound: density_bound(),
+            dt_collapse: dt_collapse(),
+            reorder_every: reorder_every(),
+            gravity_ramp: None,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn methods_parse_tagged_and_reject_unknown_fields() {
+        let m: Method = toml::from_str(
+            r#"
+            method = "esph"
+            gain = 20.0
+            density = { kind = "summation", kernel = "wendland_c2" }
+            eos = { kind = "linear", sound = { c0 = 10.0 } }
+            pressure = { form = "monaghan1992" }
+            viscosity = { kind = "morris1997", nu = 1e-6 }
+            pair_rule = "per_term"
+            viscosity_mode = "isotropic"
+            "#,
+        )
+        .unwrap();
+        let Method::Esph(e) = m else { panic!("{m:?}") };
+        assert_eq!(e.gain, 20.0);
+        assert_eq!(e.a_max, 1.8);
+        assert_eq!(e.pair_rule, PairRule::PerTerm);
+        assert_eq!(e.pressure.kernel, KernelKind::Spiky);
+        assert_eq!(e.density.kernel(), KernelKind::WendlandC2);
+        let s: Method = toml::from_str("method = \"sph\"").unwrap();
+        assert_eq!(s, Method::default());
+        assert!(toml::from_str::<Method>("method = \"sph\"\ngain = 2.0").is_err());
+        assert!(toml::from_str::<Method>("method = \"esph\"\ngian = 2.0").is_err());
+        assert!(toml::from_str::<Method>("method = \"pcisph\"").is_err());
+        let back: Method = toml::from_str(&toml::to_string(&m).unwrap()).unwrap();
+        assert_eq!(back, m);
+    }
+
+    #[test]
+    fn run_config_parses() {
+        let c: RunConfig = toml::from_str(
+            "integrator = \"leapfrog\"\nstep = { kind = \"fixed\", dt = 1e-4 }\nwall = \"free_slip\"",
+        )
+        .unwrap();
+        assert_eq!(c.integrator, Integrator::Leapfrog);
+        assert_eq!(c.step, StepControl::Fixed { dt: 1e-4 });
+        assert!(toml::from_str::<RunConfig>("wal = \"free_slip\"").is_err());
+    }
+}

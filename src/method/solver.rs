@@ -1,0 +1,1015 @@
+//! The time-stepping engine, generic over the kernel shape `S` ([`SolverShape`]).
+//!
+//! One force evaluation (the fractional step of Müller et al. 2003, as in WCSPH, Becker &
+//! Teschner 2007) runs these passes, each a rayon loop over fixed chunks of particles that
+//! writes only its own chunk (gather style), so results do not depend on the thread count:
+//!
+//! 1. **shapes** (eSPH): `a_i`, `H_i` from the current velocity and the step's `Δt`;
+//! 2. **neighbours**: cell grid, CSR lists with `r_ij` stored once and reused by every pass;
+//! 3. **density**: summation `ρ_i = m_i w(0) + Σ_j m_j w_ij` (or the continuity value), EOS;
+//! 4. **walls**: Adami 2012 extrapolated `p_w`, `ρ_w`, `ṽ_w`; probes by Shepard interpolation;
+//! 5. **forces**: pressure, viscosity, body force (and `dρ/dt` for continuity);
+//!
+//! and the **integrate** pass updates the fluid and accumulates the diagnostics and the
+//! failure checks per chunk (reduced in chunk order). Particles are reordered by cell every
+//! `reorder_every` steps for memory locality. After warm-up a step allocates nothing.
+
+use super::boundary::{WallCondition, WallSums};
+use super::shape::SolverShape;
+use super::viscosity::{self, Viscosity, ViscosityMode};
+use super::{Density, EquationOfState, Integrator, Method, PressureForm, RunConfig, StepControl};
+use crate::diagnostics::{Instability, Outcome, StepDiagnostics};
+use crate::kernel::{AnyKernel, Kernel, KernelError, ViscosityLaplacian};
+use crate::math::Vector;
+use crate::neighbour::{CHUNK, CellGrid, Domain, NeighbourLists, Prune, Roles};
+use crate::particles::{Particles, PermuteScratch};
+use crate::scene::{Scene, WallBox};
+use crate::smoothing::stretch::short_axis;
+use crate::smoothing::{Ellipsoid, Isotropic, PairRule, Stretch};
+use rayon::prelude::*;
+use std::fmt;
+use std::time::{Duration, Instant};
+
+/// Why a solver cannot be built.
+#[derive(Clone, Debug, PartialEq)]
+pub enum SolverError {
+    /// A kernel cannot be built.
+    Kernel(KernelError),
+    /// A parameter is out of range.
+    Parameter(String),
+}
+
+impl fmt::Display for SolverError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            SolverError::Kernel(e) => write!(f, "{e}"),
+            SolverError::Parameter(e) => write!(f, "{e}"),
+        }
+    }
+}
+
+impl std::error::Error for SolverError {}
+
+impl From<KernelError> for SolverError {
+    fn from(e: KernelError) -> Self {
+        SolverError::Kernel(e)
+    }
+}
+
+/// Wall-clock time spent in each pass, summed over the run.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct PassTimes {
+    /// eSPH shapes.
+    pub shapes: Duration,
+    /// Neighbour search.
+    pub neighbours: Duration,
+    /// Density and EOS.
+    pub density: Duration,
+    /// Walls and probes.
+    pub walls: Duration,
+    /// Forces.
+    pub forces: Duration,
+    /// Integration, diagnostics and checks.
+    pub integrate: Duration,
+    /// Reordering by cell.
+    pub reorder: Duration,
+}
+
+impl PassTimes {
+    /// `(name, time)` for each pass.
+    pub fn entries(&self) -> [(&'static str, Duration); 7] {
+        [
+            ("shapes", self.shapes),
+            ("neighbours", self.neighbours),
+            ("density", self.density),
+            ("walls", self.walls),
+            ("forces", self.forces),
+            ("integrate", self.integrate),
+            ("reorder", self.reorder),
+        ]
+    }
+
+    /// Sum of all passes.
+    pub fn total(&self) -> Duration {
+        self.entries().iter().map(|e| e.1).sum()
+    }
+}
+
+/// Per-chunk partial sums of the integrate pass.
+#[derive(Clone, Copy, Debug, Default)]
+struct Partial {
+    mass: f64,
+    momentum: [f64; 3],
+    angular: [f64; 3],
+    kinetic: f64,
+    potential: f64,
+    err_max: f64,
+    err_sum: f64,
+    comp_max: f64,
+    comp_sum: f64,
+    speed_max: f64,
+    acc_max: f64,
+    a_sum: f64,
+    a_max: f64,
+    clamped: usize,
+    non_finite: Option<u32>,
+    left: Option<u32>,
+    crossed: Option<u32>,
+}
+
+fn pad3<const D: usize>(v: &Vector<D>) -> [f64; 3] {
+    std::array::from_fn(|d| if d < D { v[d] } else { 0.0 })
+}
+
+fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
+}
+
+/// The solver for kernel shape `S`: [`Isotropic`] for SPH, [`Ellipsoid`] for eSPH.
+#[derive(Debug)]
+pub struct Solver<const D: usize, S: SolverShape<D>> {
+    particles: Particles<D>,
+    domain: Domain<D>,
+    walls_at: Option<WallBox<D>>,
+    gravity: Vector<D>,
+    h: f64,
+    dx: f64,
+    method: Method,
+    config: RunConfig,
+    eos: EquationOfState,
+    continuity: bool,
+    pressure_form: PressureForm,
+    viscosity: Viscosity,
+    k_density: AnyKernel<D>,
+    k_pressure: AnyKernel<D>,
+    k_visc: ViscosityLaplacian<D>,
+    rule: PairRule,
+    stretch: Stretch,
+    metric_viscosity: bool,
+    /// `b(a_max)·h`: the length of the step limits.
+    step_length: f64,
+    walls_move: bool,
+    grid: CellGrid<D>,
+    lists: NeighbourLists<D>,
+    shapes: Vec<S>,
+    acc: Vec<Vector<D>>,
+    drho: Vec<f64>,
+    wall_v: Vec<Vector<D>>,
+    partials: Vec<Partial>,
+    scratch: PermuteScratch<D>,
+    order: Vec<u32>,
+    tmp_v: Vec<Vector<D>>,
+    tmp_s: Vec<f64>,
+    t: f64,
+    steps: u64,
+    dt0: Option<f64>,
+    speed_max: f64,
+    acc_max: f64,
+    have_acc: bool,
+    times: PassTimes,
+    last: StepDiagnostics,
+    pairs: u64,
+}
+
+impl<const D: usize, S: SolverShape<D>> Solver<D, S> {
+    /// Builds the solver; fluid and wall masses are calibrated so that the density kernel
+    /// sums to `ρ₀` on the perfect lattice of spacing `Δx` (`m = ρ₀ / Σ_lattice W`).
+    pub fn new(method: Method, scene: Scene<D>, config: RunConfig) -> Result<Self, SolverError> {
+        let terms = method.terms();
+        let (rule, stretch, mode) = match method {
+            Method::Sph(_) => (
+                PairRule::Average,
+                Stretch {
+                    gain: 0.0,
+                    a_max: 1.0,
+                },
+                ViscosityMode::Metric,
+            ),
+            Method::Esph(e) => (e.pair_rule, e.stretch(), e.viscosity_mode),
+        };
+        if S::STRETCHES != matches!(method, Method::Esph(_)) {
+            return Err(SolverError::Parameter(format!(
+                "shape type does not match method `{}`",
+                method.name()
+            )));
+        }
+        if !(stretch.a_max >= 1.0 && stretch.gain >= 0.0) {
+            return Err(SolverError::Parameter(format!(
+                "bad eSPH stretch {stretch:?}"
+            )));
+        }
+        let h = scene.h;
+        if !(h.is_finite() && h > 0.0 && scene.dx > 0.0 && scene.rho0 > 0.0) {
+            return Err(SolverError::Parameter("h, dx and rho0 must be > 0".into()));
+        }
+        let k_density = terms.density.kernel().build::<D>(h)?;
+        let k_pressure = terms.pressure.kernel.build::<D>(h)?;
+        let k_visc = ViscosityLaplacian::<D>::new(h)?;
+        let mut particles = scene.particles;
+        let m = scene.rho0 / lattice_sum(&k_density, scene.dx, h);
+        let ns = particles.n_sources();
+        for mi in &mut particles.m[..ns] {
+            *mi = m;
+        }
+        let eos = terms.eos.build(scene.rho0);
+        for i in 0..particles.n_fluid() {
+            particles.p[i] = eos.pressure(particles.rho[i]);
+        }
+        let b_min = if stretch.gain > 0.0 {
+            short_axis::<D>(stretch.a_max)
+        } else {
+            1.0
+        };
+        let n = particles.len();
+        let nf = particles.n_fluid();
+        let walls_move = particles.v[nf..particles.n_sources()]
+            .iter()
+            .any(|v| v.norm_squared() > 0.0);
+        Ok(Self {
+            domain: scene.domain,
+            walls_at: scene.walls_at,
+            gravity: scene.gravity,
+            h,
+            dx: scene.dx,
+            method,
+            config,
+            eos,
+            continuity: matches!(terms.density, Density::Continuity { .. }),
+            pressure_form: terms.pressure.form,
+            viscosity: terms.viscosity,
+            k_density,
+            k_pressure,
+            k_visc,
+            rule,
+            stretch,
+            metric_viscosity: mode == ViscosityMode::Metric,
+            step_length: b_min * h,
+            walls_move,
+            grid: CellGrid::new(scene.domain),
+            lists: NeighbourLists::default(),
+            shapes: vec![S::default(); n],
+            acc: vec![Vector::<D>::zeros(); nf],
+            drho: vec![0.0; nf],
+            wall_v: particles.v[nf..particles.n_sources()].to_vec(),
+            partials: vec![Partial::default(); nf.div_ceil(CHUNK)],
+            scratch: PermuteScratch::default(),
+            order: Vec::new(),
+            tmp_v: Vec::new(),
+            tmp_s: Vec::new(),
+            t: 0.0,
+            steps: 0,
+            dt0: None,
+            speed_max: particles.v[..nf]
+                .iter()
+                .map(|v| v.norm())
+                .fold(0.0, f64::max),
+            acc_max: scene.gravity.norm(),
+            have_acc: false,
+            times: PassTimes::default(),
+            last: StepDiagnostics::default(),
+            pairs: 0,
+            particles,
+        })
+    }
+
+    /// The particles.
+    pub fn particles(&self) -> &Particles<D> {
+        &self.particles
+    }
+
+    /// The method.
+    pub fn method(&self) -> &Method {
+        &self.method
+    }
+
+    /// The equation of state.
+    pub fn eos(&self) -> &EquationOfState {
+        &self.eos
+    }
+
+    /// Simulated time.
+    pub fn time(&self) -> f64 {
+        self.t
+    }
+
+    /// Steps taken.
+    pub fn steps(&self) -> u64 {
+        self.steps
+    }
+
+    /// Diagnostics of the last step.
+    pub fn diagnostics(&self) -> &StepDiagnostics {
+        &self.last
+    }
+
+    /// Time per pass so far.
+    pub fn times(&self) -> &PassTimes {
+        &self.times
+    }
+
+    /// Resets the pass timers (e.g. after warm-up).
+    pub fn reset_times(&mut self) {
+        self.times = PassTimes::default();
+    }
+
+    /// Heap bytes held by the particles and all solver buffers.
+    pub fn heap_bytes(&self) -> usize {
+        let v = std::mem::size_of::<Vector<D>>();
+        self.particles.heap_bytes()
+            + self.grid.heap_bytes()
+            + self.lists.heap_bytes()
+            + self.shapes.capacity() * std::mem::size_of::<S>()
+            + (self.acc.capacity() + self.wall_v.capacity()) * v
+            + self.drho.capacity() * 8
+            + self.partials.capacity() * std::mem::size_of::<Partial>()
+            + self.order.capacity() * 4
+    }
+
+    /// Gravity at time `t` (with the optional Adami 2012 ramp).
+    fn gravity_at(&self, t: f64) -> Vector<D> {
+        match self.config.gravity_ramp {
+            Some(tau) if t < tau => {
+                self.gravity * (0.5 * ((-0.5 + t / tau) * std::f64::consts::PI).sin() + 0.5)
+            }
+            _ => self.gravity,
+        }
+    }
+
+    /// Advances one step, or reports why the state is unstable (the state is then left as
+    /// it was after the failing step).
+    pub fn step(&mut self) -> Result<StepDiagnostics, Instability> {
+        let dt = self.config.step.dt(
+            self.step_length,
+            self.eos.c0,
+            self.speed_max,
+            self.acc_max,
+            self.viscosity.nu(),
+        );
+        if let StepControl::Adaptive { .. } = self.config.step {
+            let dt0 = *self.dt0.get_or_insert(dt);
+            if !(dt.is_finite() && dt >= self.config.dt_collapse * dt0) {
+                return Err(Instability::DtCollapse { dt, dt0 });
+            }
+        }
+        if self.config.reorder_every > 0 && self.steps.is_multiple_of(self.config.reorder_every as u64) {
+            self.reorder();
+        }
+        match self.config.integrator {
+            Integrator::SymplecticEuler => {
+                let g = self.gravity_at(self.t);
+                self.evaluate(dt, &g)?;
+                self.integrate(dt, 1.0, true);
+            }
+            Integrator::Leapfrog => {
+                if !self.have_acc {
+                    let g = self.gravity_at(self.t);
+                    self.evaluate(dt, &g)?;
+                }
+                let g = self.gravity_at(self.t + dt);
+                self.integrate(dt, 0.5, true);
+                self.evaluate(dt, &g)?;
+                self.integrate(dt, 0.5, false);
+            }
+        }
+        self.t += dt;
+        self.steps += 1;
+        let g = self.gravity_at(self.t);
+        self.finish_step(dt, &g)
+    }
+
+    /// Runs until `t_end` or `max_steps` steps, calling `observe` after every step.
+    pub fn run(
+        &mut self,
+        t_end: f64,
+        max_steps: u64,
+        mut observe: impl FnMut(&Self, &StepDiagnostics),
+    ) -> Outcome {
+        while self.t < t_end && self.steps < max_steps {
+            match self.step() {
+                Ok(d) => observe(self, &d),
+                Err(reason) => {
+                    return Outcome::Unstable {
+                        t: self.t,
+                        step: self.steps,
+                        reason,
+                    };
+                }
+            }
+        }
+        Outcome::Completed {
+            t: self.t,
+            steps: self.steps,
+        }
+    }
+
+    /// Sorts fluid and wall particles by cell (separately, keeping the ranges).
+    fn reorder(&mut self) {
+        let start = Instant::now();
+        let nf = self.particles.n_fluid();
+        let ns = self.particles.n_sources();
+        // The support radius, not the eSPH reach: SPH and eSPH with a ≡ 1 reorder alike.
+        let reach = self.h;
+        for (lo, hi) in [(0, nf), (nf, ns)] {
+            self.order.clear();
+            self.order
+                .extend_from_slice(self.grid.order_by_cell(&self.particles.x[lo..hi], reach));
+            self.particles
+                .permute_range(lo, &self.order, &mut self.scratch);
+            if lo == 0 {
+                permute(&mut self.acc, &self.order, &mut self.tmp_v);
+                permute(&mut self.drho, &self.order, &mut self.tmp_s);
+            } else {
+                permute(&mut self.wall_v, &self.order, &mut self.tmp_v);
+            }
+        }
+        self.times.reorder += start.elapsed();
+    }
+
+    /// Shapes, neighbours, density, walls and forces for the current state.
+    fn evaluate(&mut self, dt: f64, g: &Vector<D>) -> Result<(), Instability> {
+        let nf = self.particles.n_fluid();
+        let ns = self.particles.n_sources();
+
+        // 1. Shapes from the current velocity and this step's Δt.
+        let t0 = Instant::now();
+        if S::STRETCHES {
+            let (h, stretch) = (self.h, self.stretch);
+            let v = &self.particles.v;
+            self.shapes[..nf]
+                .par_chunks_mut(CHUNK)
+                .zip(self.particles.a[..nf].par_chunks_mut(CHUNK))
+                .enumerate()
+                .for_each(|(c, (s, a))| {
+                    for k in 0..s.len() {
+                        s[k] = S::stretched(&v[c * CHUNK + k], dt, h, &stretch);
+                        a[k] = s[k].a();
+                    }
+                });
+        }
+        let t1 = Instant::now();
+        self.times.shapes += t1 - t0;
+
+        // 2. Neighbours.
+        let prune = if self.rule == PairRule::PairTensor {
+            Prune::Ball
+        } else {
+            Prune::Support
+        };
+        let roles = Roles {
+            n_sources: ns,
+            n_full: nf,
+        };
+        self.grid
+            .search(
+                &self.particles.x,
+                &self.shapes,
+                self.h,
+                roles,
+                prune,
+                &mut self.lists,
+            )
+            .map_err(|e| Instability::Neighbour(e.to_string()))?;
+        let t2 = Instant::now();
+        self.times.neighbours += t2 - t1;
+
+        // 3. Density and pressure of the fluid.
+        {
+            let Particles { m, rho, p, .. } = &mut self.particles;
+            let (lists, shapes, rule, k, eos) = (
+                &self.lists,
+                &self.shapes,
+                self.rule,
+                &self.k_density,
+                &self.eos,
+            );
+            let summation = !self.continuity;
+            let w0 = k.value(0.0);
+            rho[..nf]
+                .par_chunks_mut(CHUNK)
+                .zip(p[..nf].par_chunks_mut(CHUNK))
+                .enumerate()
+                .for_each(|(c, (rho_c, p_c))| {
+                    let chunk = &lists.chunks[c];
+                    for kk in 0..rho_c.len() {
+                        let i = c * CHUNK + kk;
+                        if summation {
+                            let si = &shapes[i];
+                            let mut sum = m[i] * w0;
+                            for nb in chunk.of(kk) {
+                                let j = nb.j as usize;
+                                sum += m[j] * S::pair_value(rule, k, si, &shapes[j], &nb.r);
+                            }
+                            rho_c[kk] = sum;
+                        }
+                        p_c[kk] = eos.pressure(rho_c[kk]);
+                    }
+                });
+        }
+        let t3 = Instant::now();
+        self.times.density += t3 - t2;
+
+        // 4. Walls (Adami 2012) and probes (Shepard).
+        {
+            let Particles { v, rho, p, .. } = &mut self.particles;
+            let (rho_f, rho_rest) = rho.split_at_mut(nf);
+            let (p_f, p_rest) = p.split_at_mut(nf);
+            let (v_f, v_rest) = v.split_at_mut(nf);
+            let (lists, k, eos) = (&self.lists, &self.k_density, &self.eos);
+            let (rho_f, p_f, v_f) = (&*rho_f, &*p_f, &*v_f);
+            let (rho_w, rho_probe) = rho_rest.split_at_mut(ns - nf);
+            let (p_w, p_probe) = p_rest.split_at_mut(ns - nf);
+            let (v_w, v_probe) = v_rest.split_at_mut(ns - nf);
+            let v_w = &*v_w;
+            let g = *g;
+            rho_w
+                .par_chunks_mut(CHUNK)
+                .zip(p_w.par_chunks_mut(CHUNK))
+                .zip(self.wall_v.par_chunks_mut(CHUNK))
+                .enumerate()
+                .for_each(|(c, ((rho_c, p_c), vt_c))| {
+                    for kk in 0..rho_c.len() {
+                        let w = nf + c * CHUNK + kk;
+                        let mut sums = WallSums::<D>::default();
+                        for nb in lists.of(w) {
+                            let f = nb.j as usize;
+                            let wk = k.value(nb.r.norm());
+                            sums.add(wk, p_f[f], rho_f[f], &nb.r, &v_f[f]);
+                        }
+                        let vw = v_w[c * CHUNK + kk];
+                        let (pw, vt) = sums.extrapolate(&g, &vw);
+                        let pw = if eos.clamp_negative { pw.max(0.0) } else { pw };
+                        p_c[kk] = pw;
+                        rho_c[kk] = eos.density(pw);
+                        vt_c[kk] = vt;
+                    }
+                });
+            rho_probe
+                .par_iter_mut()
+                .zip(p_probe.par_iter_mut())
+                .zip(v_probe.par_iter_mut())
+                .enumerate()
+                .for_each(|(kk, ((rho_c, p_c), v_c))| {
+                    let (mut sw, mut sp, mut sr) = (0.0, 0.0, 0.0);
+                    let mut sv = Vector::<D>::zeros();
+                    for nb in lists.of(ns + kk) {
+                        let f = nb.j as usize;
+                        let wk = k.value(nb.r.norm());
+                        sw += wk;
+                        sp += wk * p_f[f];
+                        sr += wk * rho_f[f];
+                        sv += v_f[f] * wk;
+                    }
+                    let inv = if sw > 0.0 { 1.0 / sw } else { 0.0 };
+                    *rho_c = sr * inv;
+                    *p_c = sp * inv;
+                    *v_c = sv * inv;
+                });
+        }
+        let t4 = Instant::now();
+        self.times.walls += t4 - t3;
+
+        // 5. Forces.
+        {
+            let Particles { m, v, rho, p, .. } = &self.particles;
+            let ctx = ForceContext {
+                m,
+                v,
+                rho,
+                p,
+                wall_v: &self.wall_v,
+                shapes: &self.shapes,
+                nf,
+                rule: self.rule,
+                visc_rule: if self.rule == PairRule::PerTerm {
+                    PairRule::Average
+                } else {
+                    self.rule
+                },
+                k_pressure: &self.k_pressure,
+                k_density: &self.k_density,
+                k_visc: &self.k_visc,
+                form: self.pressure_form,
+                viscosity: self.viscosity,
+                metric: self.metric_viscosity,
+                no_slip: self.config.wall == WallCondition::NoSlip,
+                continuity: self.continuity,
+                c0: self.eos.c0,
+                rho0_visc: self.eos.rho0,
+                h: self.h,
+                eta2: 0.01 * self.h * self.h,
+                g: *g,
+            };
+            let lists = &self.lists;
+            self.acc
+                .par_chunks_mut(CHUNK)
+                .zip(self.drho.par_chunks_mut(CHUNK))
+                .enumerate()
+                .for_each(|(c, (acc_c, drho_c))| {
+                    let chunk = &lists.chunks[c];
+                    for kk in 0..acc_c.len() {
+                        let (a, d) = ctx.force(c * CHUNK + kk, chunk.of(kk));
+                        acc_c[kk] = a;
+                        drho_c[kk] = d;
+                    }
+                });
+        }
+        self.pairs += self.lists.pairs_in(0..nf) as u64;
+        self.have_acc = true;
+        self.times.forces += t4.elapsed();
+        Ok(())
+    }
+
+    /// Kick by `fraction·Δt`; with `drift`, then move the fluid (and moving walls) by `Δt`.
+    fn integrate(&mut self, dt: f64, fraction: f64, drift: bool) {
+        let start = Instant::now();
+        let nf = self.particles.n_fluid();
+        let domain = self.domain;
+        let kick = fraction * dt;
+        let continuity = self.continuity;
+        let Particles { x, v, rho, .. } = &mut self.particles;
+        let (acc, drho) = (&self.acc, &self.drho);
+        x[..nf]
+            .par_chunks_mut(CHUNK)
+            .zip(v[..nf].par_chunks_mut(CHUNK))
+            .zip(rho[..nf].par_chunks_mut(CHUNK))
+            .enumerate()
+            .for_each(|(c, ((x_c, v_c), rho_c))| {
+                for k in 0..x_c.len() {
+                    let i = c * CHUNK + k;
+                    v_c[k] += acc[i] * kick;
+                    if continuity {
+                        rho_c[k] += drho[i] * kick;
+                    }
+                    if drift {
+                        x_c[k] = domain.wrap(x_c[k] + v_c[k] * dt);
+                    }
+                }
+            });
+        if drift && self.walls_move {
+            let ns = self.particles.n_sources();
+            let Particles { x, v, .. } = &mut self.particles;
+            for i in nf..ns {
+                x[i] = domain.wrap(x[i] + v[i] * dt);
+            }
+        }
+        self.times.integrate += start.elapsed();
+    }
+
+    /// Diagnostics and failure checks after a step.
+    fn finish_step(&mut self, dt: f64, g: &Vector<D>) -> Result<StepDiagnostics, Instability> {
+        let start = Instant::now();
+        let nf = self.particles.n_fluid();
+        let Particles {
+            x,
+            v,
+            m,
+            rho,
+            a,
+            id,
+            ..
+        } = &self.particles;
+        let (acc, domain, walls_at) = (&self.acc, &self.domain, &self.walls_at);
+        let rho0 = self.eos.rho0;
+        let a_cap = self.stretch.a_max - 1e-12;
+        let tol = 0.5 * self.dx;
+        let g = *g;
+        self.partials.resize(nf.div_ceil(CHUNK), Partial::default());
+        self.partials
+            .par_iter_mut()
+            .enumerate()
+            .for_each(|(c, part)| {
+                *part = Partial::default();
+                for i in c * CHUNK..((c + 1) * CHUNK).min(nf) {
+                    let (xi, vi, mi) = (x[i], v[i], m[i]);
+                    let ok =
+                        xi.iter().chain(vi.iter()).all(|q| q.is_finite()) && rho[i].is_finite();
+                    if !ok {
+                        part.non_finite.get_or_insert(id[i]);
+                        continue;
+                    }
+                    if !domain.contains(&xi) {
+                        part.left.get_or_insert(id[i]);
+                    }
+                    if let Some(w) = walls_at
+                        && w.crossed(&xi, tol)
+                    {
+                        part.crossed.get_or_insert(id[i]);
+                    }
+                    part.mass += mi;
+                    let p3 = pad3(&(vi * mi));
+                    let l = cross(pad3(&xi), p3);
+                    for d in 0..3 {
+                        part.momentum[d] += p3[d];
+                        part.angular[d] += l[d];
+                    }
+                    let v2 = vi.norm_squared();
+                    part.kinetic += 0.5 * mi * v2;
+                    part.potential -= mi * g.dot(&xi);
+                    let err = (rho[i] / rho0 - 1.0).abs();
+                    part.err_max = part.err_max.max(err);
+                    part.err_sum += err;
+                    let comp = (rho[i] / rho0 - 1.0).max(0.0);
+                    part.comp_max = part.comp_max.max(comp);
+                    part.comp_sum += comp;
+                    part.speed_max = part.speed_max.max(v2.sqrt());
+                    part.acc_max = part.acc_max.max(acc[i].norm());
+                    part.a_sum += a[i];
+                    part.a_max = part.a_max.max(a[i]);
+                    if S::STRETCHES && a[i] >= a_cap {
+                        part.clamped += 1;
+                    }
+                }
+            });
+        let mut t = Partial::default();
+        for p in &self.partials {
+            t.mass += p.mass;
+            for d in 0..3 {
+                t.momentum[d] += p.momentum[d];
+                t.angular[d] += p.angular[d];
+            }
+            t.kinetic += p.kinetic;
+            t.potential += p.potential;
+            t.err_max = t.err_max.max(p.err_max);
+            t.err_sum += p.err_sum;
+            t.comp_max = t.comp_max.max(p.comp_max);
+            t.comp_sum += p.comp_sum;
+            t.speed_max = t.speed_max.max(p.speed_max);
+            t.acc_max = t.acc_max.max(p.acc_max);
+            t.a_sum += p.a_sum;
+            t.a_max = t.a_max.max(p.a_max);
+            t.clamped += p.clamped;
+            t.non_finite = t.non_finite.or(p.non_finite);
+            t.left = t.left.or(p.left);
+            t.crossed = t.crossed.or(p.crossed);
+        }
+        let nff = nf.max(1) as f64;
+        self.last = StepDiagnostics {
+            step: self.steps,
+            t: self.t,
+            dt,
+            mass: t.mass,
+            momentum: t.momentum,
+            angular_momentum: t.angular,
+            kinetic_energy: t.kinetic,
+            potential_energy: t.potential,
+            density_error_max: t.err_max,
+            density_error_mean: t.err_sum / nff,
+            compression_max: t.comp_max,
+            compression_mean: t.comp_sum / nff,
+            speed_max: t.speed_max,
+            a_mean: if nf > 0 { t.a_sum / nff } else { 1.0 },
+            a_max: t.a_max.max(1.0),
+            a_clamped_fraction: t.clamped as f64 / nff,
+            pairs: std::mem::take(&mut self.pairs),
+        };
+        self.speed_max = t.speed_max;
+        self.acc_max = t.acc_max;
+        self.times.integrate += start.elapsed();
+        if let Some(particle) = t.non_finite {
+            return Err(Instability::NonFinite { particle });
+        }
+        if let Some(particle) = t.left {
+            return Err(Instability::LeftDomain { particle });
+        }
+        if let Some(particle) = t.crossed {
+            return Err(Instability::CrossedWall { particle });
+        }
+        if t.comp_max > self.config.density_error_bound {
+            return Err(Instability::DensityError {
+                value: t.comp_max,
+                bound: self.config.density_error_bound,
+            });
+        }
+        Ok(self.last)
+    }
+}
+
+fn permute<T: Copy>(data: &mut [T], order: &[u32], tmp: &mut Vec<T>) {
+    tmp.clear();
+    tmp.extend(order.iter().map(|&k| data[k as usize]));
+    data[..order.len()].copy_from_slice(tmp);
+}
+
+/// `Σ_{n ∈ Z^D} W(|n| Δx)`: the density a perfect lattice of unit masses gives.
+fn lattice_sum<const D: usize, K: Kernel<D>>(k: &K, dx: f64, h: f64) -> f64 {
+    let n = (h / dx).ceil() as i64 + 1;
+    let side = (2 * n + 1) as usize;
+    let total = side.pow(D as u32);
+    (0..total)
+        .map(|mut idx| {
+            let mut r2 = 0.0;
+            for _ in 0..D {
+                let c = (idx % side) as i64 - n;
+                idx /= side;
+                r2 += (c as f64 * dx).powi(2);
+            }
+            k.value(r2.sqrt())
+        })
+        .sum()
+}
+
+/// Everything the force pass reads.
+struct ForceContext<'a, const D: usize, S> {
+    m: &'a [f64],
+    v: &'a [Vector<D>],
+    rho: &'a [f64],
+    p: &'a [f64],
+    wall_v: &'a [Vector<D>],
+    shapes: &'a [S],
+    nf: usize,
+    rule: PairRule,
+    visc_rule: PairRule,
+    k_pressure: &'a AnyKernel<D>,
+    k_density: &'a AnyKernel<D>,
+    k_visc: &'a ViscosityLaplacian<D>,
+    form: PressureForm,
+    viscosity: Viscosity,
+    metric: bool,
+    no_slip: bool,
+    continuity: bool,
+    c0: f64,
+    /// `ρ₀`, so that Müller's dynamic viscosity is `μ = ρ₀ ν`.
+    rho0_visc: f64,
+    h: f64,
+    eta2: f64,
+    g: Vector<D>,
+}
+
+impl<const D: usize, S: SolverShape<D>> ForceContext<'_, D, S> {
+    /// Acceleration and `dρ/dt` of fluid particle `i` from its neighbours.
+    #[inline]
+    fn force(&self, i: usize, neighbours: &[crate::neighbour::Neighbour<D>]) -> (Vector<D>, f64) {
+        let (rho_i, p_i, v_i) = (self.rho[i], self.p[i], self.v[i]);
+        let si = &self.shapes[i];
+        let pi_rho2 = p_i / (rho_i * rho_i);
+        let mut a_p = Vector::<D>::zeros();
+        let mut a_v = Vector::<D>::zeros();
+        let mut drho = 0.0;
+        for nb in neighbours {
+            let j = nb.j as usize;
+            let r = &nb.r;
+            let sj = &self.shapes[j];
+            let (m_j, rho_j, p_j) = (self.m[j], self.rho[j], self.p[j]);
+            let wall = j >= self.nf;
+            let pk = S::pair(self.rule, self.k_pressure, si, sj, r);
+            match self.form {
+                PressureForm::Muller2003 => {
+                    a_p -= (pk.grad_i * p_i + pk.grad_j * p_j) * (0.5 * m_j / rho_j);
+                }
+                PressureForm::Monaghan1992 => {
+                    a_p -= (pk.grad_i * pi_rho2 + pk.grad_j * (p_j / (rho_j * rho_j))) * m_j;
+                }
+            }
+            let v_j = if wall {
+                self.wall_v[j - self.nf]
+            } else {
+                self.v[j]
+            };
+            if self.continuity {
+                let gd = S::pair(self.rule, self.k_density, si, sj, r);
+                drho += m_j * (v_i - v_j).dot(&((gd.grad_i + gd.grad_j) * 0.5));
+            }
+            if wall && !self.no_slip {
+                continue;
+            }
+            match self.viscosity {
+                Viscosity::None => {}
+                Viscosity::Muller2003 { nu } => {
+                    let l = if self.metric {
+                        S::pair_value(self.visc_rule, self.k_visc, si, sj, r)
+                    } else {
+                        self.k_visc.value(r.norm())
+                    };
+                    // μ/ρ_i · m_j/ρ_j with μ = ρ₀ν: symmetric in i, j (momentum conserving).
+                    a_v += (v_j - v_i) * (self.rho0_visc * nu * m_j / (rho_i * rho_j) * l);
+                }
+                Viscosity::Morris1997 { nu } => {
+                    let g = self.mean_gradient(&pk, r);
+                    let f = viscosity::morris1997_factor(
+                        nu,
+                        rho_i,
+                        rho_j,
+                        r.dot(&g),
+                        r.norm_squared(),
+                        self.eta2,
+                    );
+                    a_v += (v_i - v_j) * (m_j * f);
+                }
+                Viscosity::Monaghan1992 { alpha, beta } => {
+                    let vij = v_i - v_j;
+                    let pi = viscosity::monaghan1992_pi(
+                        alpha,
+                        beta,
+                        self.h,
+                        vij.dot(r),
+                        r.norm_squared(),
+                        self.eta2,
+                        self.c0,
+                        0.5 * (rho_i + rho_j),
+                    );
+                    if pi != 0.0 {
+                        a_v -= self.mean_gradient(&pk, r) * (m_j * pi);
+                    }
+                }
+            }
+        }
+        let a_p = match self.form {
+            PressureForm::Muller2003 => a_p / rho_i,
+            PressureForm::Monaghan1992 => a_p,
+        };
+        (a_p + a_v + self.g, drho)
+    }
+
+    /// `½(g_i + g_j)` (metric mode) or the isotropic gradient (control).
+    #[inline]
+    fn mean_gradient(&self, pk: &crate::smoothing::PairKernel<D>, r: &Vector<D>) -> Vector<D> {
+        if self.metric {
+            (pk.grad_i + pk.grad_j) * 0.5
+        } else {
+            self.k_pressure.gradient(r)
+        }
+    }
+}
+
+/// A solver with the shape chosen at run time from the method: the entry point for studies.
+#[derive(Debug)]
+pub enum Simulation<const D: usize> {
+    /// SPH (isotropic fast path).
+    Sph(Box<Solver<D, Isotropic>>),
+    /// eSPH.
+    Esph(Box<Solver<D, Ellipsoid<D>>>),
+}
+
+macro_rules! forward {
+    ($self:expr, $s:ident => $body:expr) => {
+        match $self {
+            Simulation::Sph($s) => $body,
+            Simulation::Esph($s) => $body,
+        }
+    };
+}
+
+impl<const D: usize> Simulation<D> {
+    /// Builds the solver `method` selects.
+    pub fn new(method: Method, scene: Scene<D>, config: RunConfig) -> Result<Self, SolverError> {
+        Ok(match method {
+            Method::Sph(_) => Simulation::Sph(Box::new(Solver::new(method, scene, config)?)),
+            Method::Esph(_) => Simulation::Esph(Box::new(Solver::new(method, scene, config)?)),
+        })
+    }
+
+    /// One step.
+    pub fn step(&mut self) -> Result<StepDiagnostics, Instability> {
+        forward!(self, s => s.step())
+    }
+
+    /// Runs until `t_end` or `max_steps`, calling `observe(particles, diagnostics)` after
+    /// each step.
+    pub fn run(
+        &mut self,
+        t_end: f64,
+        max_steps: u64,
+        mut observe: impl FnMut(&Particles<D>, &StepDiagnostics),
+    ) -> Outcome {
+        forward!(self, s => s.run(t_end, max_steps, |s, d| observe(s.particles(), d)))
+    }
+
+    /// The particles.
+    pub fn particles(&self) -> &Particles<D> {
+        forward!(self, s => s.particles())
+    }
+
+    /// Diagnostics of the last step.
+    pub fn diagnostics(&self) -> &StepDiagnostics {
+        forward!(self, s => s.diagnostics())
+    }
+
+    /// The equation of state.
+    pub fn eos(&self) -> &EquationOfState {
+        forward!(self, s => s.eos())
+    }
+
+    /// Pass timers.
+    pub fn times(&self) -> &PassTimes {
+        forward!(self, s => s.times())
+    }
+
+    /// Resets the pass timers.
+    pub fn reset_times(&mut self) {
+        forward!(self, s => s.reset_times())
+    }
+
+    /// Simulated time.
+    pub fn time(&self) -> f64 {
+        forward!(self, s => s.time())
+    }
+
+    /// Heap bytes held.
+    pub fn heap_bytes(&self) -> usize {
+        forward!(self, s => s.heap_bytes())
+    }
+}

@@ -1,0 +1,427 @@
+//! Solver physics and engineering checks: hydrostatic tank (pressure profile and rest),
+//! dam-break front against Martin & Moyce 1952, SPH = eSPH(a ≡ 1) bit for bit, thread-count
+//! independence, conservation, Couette flow with a moving wall, failure as a result.
+
+use esph::diagnostics::{Instability, Outcome};
+use esph::kernel::KernelKind;
+use esph::math::Vector;
+use esph::method::*;
+use esph::particles::Particles;
+use esph::scene::{self, Scene};
+use esph::smoothing::PairRule;
+
+const RHO0: f64 = 1000.0;
+
+fn tait(c0: f64) -> Eos {
+    Eos::Tait {
+        sound: SoundSpeed::Given { c0 },
+        clamp_negative: true,
+    }
+}
+
+/// Adami 2012-like tank, `g = 1`, `H = 0.5`, `Δx = H/20`, Wendland C2 with support 3.6Δx
+/// (Adami's quintic at h = 1.2Δx has support 3.6Δx), `c₀ = 10 sqrt(gH)`, α = 0.24.
+fn hydrostatic(form: PressureForm) -> (Simulation<2>, f64, f64) {
+    let (depth, dx, g) = (0.5, 0.025, 1.0);
+    let s = scene::hydrostatic_tank::<2>(1.0, depth, 0.7, dx, 3.6 * dx, 4, RHO0, g);
+    let terms = SphTerms {
+        density: Density::Summation {
+            kernel: KernelKind::WendlandC2,
+        },
+        eos: tait(10.0 * (g * depth).sqrt()),
+        pressure: Pressure {
+            form,
+            kernel: KernelKind::WendlandC2,
+        },
+        viscosity: Viscosity::Monaghan1992 {
+            alpha: 0.24,
+            beta: 0.0,
+        },
+    };
+    let config = RunConfig {
+        gravity_ramp: Some(1.0),
+        ..RunConfig::default()
+    };
+    (
+        Simulation::new(Method::Sph(terms), s, config).unwrap(),
+        depth,
+        g,
+    )
+}
+
+/// Probe pressures below `y_max` as `(y, p)`.
+fn probes(p: &Particles<2>, y_max: f64) -> Vec<(f64, f64)> {
+    (p.n_sources()..p.len())
+        .map(|i| (p.x[i][1], p.p[i]))
+        .filter(|(y, _)| *y <= y_max)
+        .collect()
+}
+
+fn slope(points: &[(f64, f64)]) -> f64 {
+    let n = points.len() as f64;
+    let (mx, my) = points
+        .iter()
+        .fold((0.0, 0.0), |a, p| (a.0 + p.0 / n, a.1 + p.1 / n));
+    let sxy: f64 = points.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
+    let sxx: f64 = points.iter().map(|p| (p.0 - mx).powi(2)).sum();
+    sxy / sxx
+}
+
+#[test]
+fn hydrostatic_tank_matches_rho_g_depth_and_stays_at_rest() {
+    let (mut sim, depth, g) = hydrostatic(PressureForm::Monaghan1992);
+    let mut speed_late: f64 = 0.0;
+    let out = sim.run(4.0, 100_000, |_, d| {
+        if d.t > 3.0 {
+            speed_late = speed_late.max(d.speed_max);
+        }
+    });
+    assert!(out.is_completed(), "{out:?}");
+    let scale = RHO0 * g * depth;
+    // Interior probes: one support radius (0.09) below the surface, where the summation
+    // density is complete. 3 % of ρgH: the kernel's discrete gradient moment at 3.6Δx and the
+    // settling residue measured ~1 % here; a wrong wall term or a factor-2 force is ≥ 10 %.
+    let interior = probes(sim.particles(), depth - 0.09);
+    assert!(interior.len() >= 15);
+    for (y, p) in &interior {
+        let exact = RHO0 * g * (depth - y);
+        assert!(
+            (p - exact).abs() < 0.03 * scale,
+            "y = {y}: p = {p}, ρg(H − y) = {exact}"
+        );
+    }
+    // At rest: residual currents below 3 % of the long-wave speed sqrt(gH) (≈ 0.02 measured;
+    // the column falls at ~sqrt(gH) without walls or pressure).
+    assert!(
+        speed_late < 0.03 * (g * depth).sqrt(),
+        "max speed {speed_late}"
+    );
+    // Compression at the bottom ≈ gH/c₀² = 1 % (Tait, linearised); allow 0.5–2 %.
+    let d = sim.diagnostics();
+    assert!(
+        d.compression_max > 0.005 && d.compression_max < 0.02,
+        "{d:?}"
+    );
+}
+
+/// Müller et al. 2003's mean-pressure form `Σ m_j (p_i + p_j)/(2ρ_j) ∇W` estimates ∇p/2 in
+/// the interior (`Σ V_j p_i ∇W ≈ 0`): hydrostatic balance then needs twice the pressure
+/// gradient. This records that property of the published form (the paper's stiffness is a
+/// tuning constant, which hides it).
+#[test]
+fn muller2003_pressure_form_settles_at_twice_the_hydrostatic_gradient() {
+    let (mut sim, depth, g) = hydrostatic(PressureForm::Muller2003);
+    let out = sim.run(3.0, 100_000, |_, _| {});
+    assert!(out.is_completed(), "{out:?}");
+    let s = -slope(&probes(sim.particles(), depth - 0.09)) / (RHO0 * g);
+    assert!((s - 2.0).abs() < 0.2, "dp/dy = {s} ρg, expected ≈ 2 ρg");
+}
+
+fn dam(dx: f64) -> Scene<2> {
+    scene::dam_break::<2>(1.0, 2.0, 4.0, 3.0, dx, 2.0 * dx, 3, RHO0, 9.81)
+}
+
+fn dam_terms() -> SphTerms {
+    SphTerms {
+        eos: tait(62.6),
+        pressure: Pressure {
+            form: PressureForm::Monaghan1992,
+            kernel: KernelKind::Spiky,
+        },
+        viscosity: Viscosity::Monaghan1992 {
+            alpha: 0.1,
+            beta: 0.0,
+        },
+        ..SphTerms::default()
+    }
+}
+
+fn front(p: &Particles<2>) -> f64 {
+    p.x[..p.n_fluid()].iter().map(|x| x[0]).fold(0.0, f64::max)
+}
+
+#[test]
+fn dam_break_front_runs_ahead_of_martin_moyce_by_a_bounded_margin() {
+    // Free slip at the walls: the inviscid set-up of the classic comparisons (with no-slip and
+    // artificial viscosity through the floor this resolution lags the experiment by ~6 %).
+    let config = RunConfig {
+        wall: WallCondition::FreeSlip,
+        ..RunConfig::default()
+    };
+    let mut sim = Simulation::new(Method::Sph(dam_terms()), dam(0.05), config).unwrap();
+    let g = 9.81f64;
+    // T = t sqrt(2g/a) with a = 1; Martin & Moyce Table 2: Z(1.43) = 1.67, Z(2.51) = 3.0.
+    let checks = [(1.43, 1.67), (2.51, 3.0)];
+    let mut seen = Vec::new();
+    let out = sim.run(2.6 / (2.0 * g).sqrt(), 100_000, |p, d| {
+        let t_star = d.t * (2.0 * g).sqrt();
+        for (k, (t_ref, _)) in checks.iter().enumerate() {
+            if seen.len() == k && t_star >= *t_ref {
+                seen.push(front(p));
+            }
+        }
+    });
+    assert!(out.is_completed(), "{out:?}");
+    assert_eq!(seen.len(), 2);
+    for ((t_ref, z_ref), z) in checks.iter().zip(&seen) {
+        // The experiment lags simulations (gate removal; reference/README), and 2Δx support
+        // at Δx = a/20 is coarse: accept −5 % … +25 % of the measured front.
+        assert!(
+            *z > 0.95 * z_ref && *z < 1.25 * z_ref,
+            "T = {t_ref}: front {z}, Martin & Moyce {z_ref}"
+        );
+    }
+}
+
+fn states(sim: &Simulation<2>) -> Vec<(u32, [u64; 5])> {
+    let p = sim.particles();
+    let mut v: Vec<_> = (0..p.n_fluid())
+        .map(|i| {
+            (
+                p.id[i],
+                [
+                    p.x[i][0].to_bits(),
+                    p.x[i][1].to_bits(),
+                    p.v[i][0].to_bits(),
+                    p.v[i][1].to_bits(),
+                    p.rho[i].to_bits(),
+                ],
+            )
+        })
+        .collect();
+    v.sort();
+    v
+}
+
+#[test]
+fn sph_equals_esph_with_gain_zero_bit_for_bit() {
+    let variants = [
+        (dam_terms(), PairRule::Average, Integrator::SymplecticEuler),
+        (
+            SphTerms {
+                viscosity: Viscosity::Muller2003 { nu: 1e-3 },
+                pressure: Pressure::default(),
+                ..dam_terms()
+            },
+            PairRule::PerTerm,
+            Integrator::Leapfrog,
+        ),
+        (
+            SphTerms {
+                viscosity: Viscosity::Morris1997 { nu: 1e-3 },
+                density: Density::Continuity {
+                    kernel: KernelKind::CubicSpline,
+                },
+                ..dam_terms()
+            },
+            PairRule::Own,
+            Integrator::SymplecticEuler,
+        ),
+        (dam_terms(), PairRule::PairTensor, Integrator::Leapfrog),
+    ];
+    for (terms, rule, integrator) in variants {
+        let config = RunConfig {
+            integrator,
+            reorder_every: 7,
+            ..RunConfig::default()
+        };
+        let mut sph = Simulation::new(Method::Sph(terms), dam(0.08), config).unwrap();
+        let mut e = EsphTerms::from_sph(
+            terms,
+            esph::smoothing::Stretch {
+                gain: 0.0,
+                a_max: 1.8,
+            },
+        );
+        e.pair_rule = rule;
+        let mut esph = Simulation::new(Method::Esph(e), dam(0.08), config).unwrap();
+        assert!(matches!(esph, Simulation::Esph(_)));
+        let a = sph.run(1.0, 150, |_, _| {});
+        let b = esph.run(1.0, 150, |_, _| {});
+        assert_eq!(a, b);
+        assert!(
+            sph.diagnostics().speed_max > 0.5,
+            "the column must be moving"
+        );
+        assert_eq!(states(&sph), states(&esph), "{rule:?} {integrator:?}");
+        assert_eq!(esph.diagnostics().a_max, 1.0);
+    }
+}
+
+fn biting_esph() -> Method {
+    let mut e = EsphTerms::from_sph(
+        dam_terms(),
+        esph::smoothing::Stretch {
+            gain: 1000.0,
+            a_max: 1.8,
+        },
+    );
+    e.viscosity = Viscosity::Muller2003 { nu: 1e-4 };
+    Method::Esph(e)
+}
+
+#[test]
+fn one_and_two_threads_give_identical_trajectories() {
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            let mut sim = Simulation::new(biting_esph(), dam(0.05), RunConfig::default()).unwrap();
+            let out = sim.run(1.0, 200, |_, _| {});
+            (out, *sim.diagnostics(), states(&sim))
+        })
+    };
+    let (one, two) = (run(1), run(2));
+    assert!(one.1.a_max > 1.3, "eSPH must be stretching: {:?}", one.1);
+    assert_eq!(one, two);
+}
+
+#[test]
+fn momentum_is_conserved_by_symmetric_rules_and_not_by_own() {
+    let cloud = || {
+        let mut s = scene::periodic_box::<2>(&Vector::<2>::new(1.0, 1.0), 0.04, 0.1, RHO0, 0.2, 3);
+        for (k, v) in s.particles.v.iter_mut().enumerate() {
+            let x = s.particles.x[k];
+            *v = Vector::<2>::new((6.28 * x[1]).sin(), (6.28 * x[0]).cos()) * 2.0;
+        }
+        s
+    };
+    let net = |rule: PairRule| {
+        let mut e = EsphTerms::from_sph(
+            SphTerms {
+                eos: tait(20.0),
+                pressure: Pressure {
+                    form: PressureForm::Monaghan1992,
+                    kernel: KernelKind::Spiky,
+                },
+                viscosity: Viscosity::Muller2003 { nu: 1e-3 },
+                ..SphTerms::default()
+            },
+            esph::smoothing::Stretch {
+                gain: 500.0,
+                a_max: 1.8,
+            },
+        );
+        e.pair_rule = rule;
+        // A jittered cloud compresses locally by > 20 % at the first step: widen the bound.
+        let config = RunConfig {
+            density_error_bound: 1.0,
+            ..RunConfig::default()
+        };
+        let mut sim = Simulation::new(Method::Esph(e), cloud(), config).unwrap();
+        let p0 = sim
+            .particles()
+            .v
+            .iter()
+            .fold(Vector::<2>::zeros(), |a, v| a + v)
+            * sim.particles().m[0];
+        let out = sim.run(1.0, 50, |_, _| {});
+        assert!(out.is_completed(), "{out:?}");
+        let d = sim.diagnostics();
+        assert!(d.a_max > 1.2, "{d:?}");
+        let p = Vector::<2>::new(d.momentum[0], d.momentum[1]);
+        (p - p0).norm() / (d.mass * 2.0)
+    };
+    // Relative to the momentum scale m·|v|: round-off for symmetric rules.
+    assert!(net(PairRule::Average) < 1e-12);
+    assert!(net(PairRule::PerTerm) < 1e-12);
+    assert!(net(PairRule::Own) > 1e-6);
+}
+
+#[test]
+fn couette_flow_reaches_the_linear_profile() {
+    // Height 0.2, top wall at U = 0.1, ν = 0.01: diffusion time H²/ν = 4 s; after 6 s the
+    // start-up transient is below 1 % (first mode decays as exp(−π²νt/H²) = 4e-7).
+    let (height, u, nu, dx) = (0.2, 0.1, 0.01, 0.01);
+    let s = scene::couette::<2>(0.1, height, dx, 3.0 * dx, 3, RHO0, u);
+    let terms = SphTerms {
+        eos: Eos::Linear {
+            sound: SoundSpeed::Given { c0: 10.0 * u },
+            clamp_negative: false,
+        },
+        pressure: Pressure {
+            form: PressureForm::Monaghan1992,
+            kernel: KernelKind::WendlandC2,
+        },
+        density: Density::Summation {
+            kernel: KernelKind::WendlandC2,
+        },
+        viscosity: Viscosity::Morris1997 { nu },
+    };
+    let mut sim = Simulation::new(Method::Sph(terms), s, RunConfig::default()).unwrap();
+    let out = sim.run(6.0, 1_000_000, |_, _| {});
+    assert!(out.is_completed(), "{out:?}");
+    let p = sim.particles();
+    for i in 0..p.n_fluid() {
+        let exact = u * p.x[i][1] / height;
+        // 3 % of U: Morris viscosity at the wall with 3 wall layers is first-order accurate
+        // in the near-wall cell; the interior is closer.
+        assert!(
+            (p.v[i][0] - exact).abs() < 0.03 * u,
+            "y = {}: u = {}",
+            p.x[i][1],
+            p.v[i][0]
+        );
+        assert!(p.v[i][1].abs() < 0.03 * u);
+    }
+}
+
+#[test]
+fn failures_are_results_not_panics() {
+    // A step far beyond the CFL limit blows the column up.
+    let config = RunConfig {
+        step: StepControl::Fixed { dt: 0.02 },
+        ..RunConfig::default()
+    };
+    let mut sim = Simulation::new(Method::Sph(dam_terms()), dam(0.1), config).unwrap();
+    let out = sim.run(10.0, 1000, |_, _| {});
+    assert!(matches!(out, Outcome::Unstable { .. }), "{out:?}");
+
+    // A particle fired through the floor crosses the wall.
+    let mut s = dam(0.1);
+    s.particles.v[0] = Vector::<2>::new(0.0, -500.0);
+    let mut sim = Simulation::new(Method::Sph(dam_terms()), s, RunConfig::default()).unwrap();
+    let out = sim.run(1.0, 1000, |_, _| {});
+    let Outcome::Unstable { reason, step, .. } = out else {
+        panic!("{out:?}")
+    };
+    assert!(
+        matches!(
+            reason,
+            Instability::CrossedWall { particle: 0 } | Instability::LeftDomain { particle: 0 }
+        ),
+        "{reason:?} at step {step}"
+    );
+
+    // The adaptive step shrinking below 90 % of the first as the column accelerates.
+    let config = RunConfig {
+        dt_collapse: 0.9,
+        ..RunConfig::default()
+    };
+    let mut sim = Simulation::new(Method::Sph(dam_terms()), dam(0.1), config).unwrap();
+    let out = sim.run(10.0, 100_000, |_, _| {});
+    let Outcome::Unstable { reason, .. } = out else {
+        panic!("{out:?}")
+    };
+    assert!(
+        matches!(reason, Instability::DtCollapse { .. }),
+        "{reason:?}"
+    );
+
+    // Particles stacked on one spot: compression beyond the bound at the first step.
+    let mut s = scene::periodic_box::<2>(&Vector::<2>::new(1.0, 1.0), 0.05, 0.1, RHO0, 0.0, 1);
+    for x in &mut s.particles.x[..50] {
+        *x = Vector::<2>::new(0.5, 0.5);
+    }
+    let mut sim = Simulation::new(Method::Sph(dam_terms()), s, RunConfig::default()).unwrap();
+    let Outcome::Unstable { reason, step, .. } = sim.run(1.0, 10, |_, _| {}) else {
+        panic!("must fail")
+    };
+    assert!(
+        matches!(reason, Instability::DensityError { .. }),
+        "{reason:?}"
+    );
+    assert_eq!(step, 1);
+}
