@@ -15,6 +15,7 @@
 //! - [`quadrature`]: adaptive Gauss–Kronrod and ball integration (the normalisation oracle).
 //! - [`rng`]: SplitMix64, a version-stable seeded generator.
 
+pub mod bench;
 pub mod diagnostics;
 pub mod kernel;
 pub mod math;

@@ -158,6 +158,10 @@ pub struct Solver<const D: usize, S: SolverShape<D>> {
     shapes: Vec<S>,
     acc: Vec<Vector<D>>,
     drho: Vec<f64>,
+    /// Pressure coefficient per source (see `coefficients`).
+    coef: Vec<f64>,
+    /// `m/ρ` per source.
+    vol: Vec<f64>,
     wall_v: Vec<Vector<D>>,
     partials: Vec<Partial>,
     scratch: PermuteScratch<D>,
@@ -254,6 +258,8 @@ impl<const D: usize, S: SolverShape<D>> Solver<D, S> {
             shapes: vec![S::default(); n],
             acc: vec![Vector::<D>::zeros(); nf],
             drho: vec![0.0; nf],
+            coef: vec![0.0; ns],
+            vol: vec![0.0; ns],
             wall_v: particles.v[nf..particles.n_sources()].to_vec(),
             partials: vec![Partial::default(); nf.div_ceil(CHUNK)],
             scratch: PermuteScratch::default(),
@@ -355,7 +361,9 @@ impl<const D: usize, S: SolverShape<D>> Solver<D, S> {
                 return Err(Instability::DtCollapse { dt, dt0 });
             }
         }
-        if self.config.reorder_every > 0 && self.steps.is_multiple_of(self.config.reorder_every as u64) {
+        if self.config.reorder_every > 0
+            && self.steps.is_multiple_of(self.config.reorder_every as u64)
+        {
             self.reorder();
         }
         match self.config.integrator {
@@ -476,16 +484,34 @@ impl<const D: usize, S: SolverShape<D>> Solver<D, S> {
         let t2 = Instant::now();
         self.times.neighbours += t2 - t1;
 
+        // The paper's kernels (and Wendland C2) get compiled passes; others go through
+        // `AnyKernel`'s run-time dispatch.
+        match (self.k_density, self.k_pressure) {
+            (AnyKernel::Poly6(kd), AnyKernel::Spiky(kp)) => self.passes(&kd, &kp, g, t2),
+            (AnyKernel::WendlandC2(kd), AnyKernel::WendlandC2(kp)) => self.passes(&kd, &kp, g, t2),
+            (kd, kp) => self.passes(&kd, &kp, g, t2),
+        }
+        self.pairs += self.lists.pairs_in(0..nf) as u64;
+        self.have_acc = true;
+        Ok(())
+    }
+
+    /// Passes 3–5 with the density kernel `kd` and the pressure kernel `kp`.
+    fn passes<KD: Kernel<D>, KP: Kernel<D>>(
+        &mut self,
+        kd: &KD,
+        kp: &KP,
+        g: &Vector<D>,
+        t2: Instant,
+    ) {
+        let nf = self.particles.n_fluid();
+        let ns = self.particles.n_sources();
+        let muller = self.pressure_form == PressureForm::Muller2003;
         // 3. Density and pressure of the fluid.
         {
             let Particles { m, rho, p, .. } = &mut self.particles;
-            let (lists, shapes, rule, k, eos) = (
-                &self.lists,
-                &self.shapes,
-                self.rule,
-                &self.k_density,
-                &self.eos,
-            );
+            let (lists, shapes, rule, k, eos) =
+                (&self.lists, &self.shapes, self.rule, kd, &self.eos);
             let summation = !self.continuity;
             let w0 = k.value(0.0);
             rho[..nf]
@@ -509,6 +535,7 @@ impl<const D: usize, S: SolverShape<D>> Solver<D, S> {
                     }
                 });
         }
+        self.coefficients(0..nf, muller);
         let t3 = Instant::now();
         self.times.density += t3 - t2;
 
@@ -518,7 +545,7 @@ impl<const D: usize, S: SolverShape<D>> Solver<D, S> {
             let (rho_f, rho_rest) = rho.split_at_mut(nf);
             let (p_f, p_rest) = p.split_at_mut(nf);
             let (v_f, v_rest) = v.split_at_mut(nf);
-            let (lists, k, eos) = (&self.lists, &self.k_density, &self.eos);
+            let (lists, k, eos) = (&self.lists, kd, &self.eos);
             let (rho_f, p_f, v_f) = (&*rho_f, &*p_f, &*v_f);
             let (rho_w, rho_probe) = rho_rest.split_at_mut(ns - nf);
             let (p_w, p_probe) = p_rest.split_at_mut(ns - nf);
@@ -569,17 +596,19 @@ impl<const D: usize, S: SolverShape<D>> Solver<D, S> {
                     *v_c = sv * inv;
                 });
         }
+        self.coefficients(nf..ns, muller);
         let t4 = Instant::now();
         self.times.walls += t4 - t3;
 
         // 5. Forces.
         {
-            let Particles { m, v, rho, p, .. } = &self.particles;
+            let Particles { m, v, rho, .. } = &self.particles;
             let ctx = ForceContext {
                 m,
                 v,
                 rho,
-                p,
+                coef: &self.coef,
+                vol: &self.vol,
                 wall_v: &self.wall_v,
                 shapes: &self.shapes,
                 nf,
@@ -589,8 +618,8 @@ impl<const D: usize, S: SolverShape<D>> Solver<D, S> {
                 } else {
                     self.rule
                 },
-                k_pressure: &self.k_pressure,
-                k_density: &self.k_density,
+                k_pressure: kp,
+                k_density: kd,
                 k_visc: &self.k_visc,
                 form: self.pressure_form,
                 viscosity: self.viscosity,
@@ -617,10 +646,28 @@ impl<const D: usize, S: SolverShape<D>> Solver<D, S> {
                     }
                 });
         }
-        self.pairs += self.lists.pairs_in(0..nf) as u64;
-        self.have_acc = true;
         self.times.forces += t4.elapsed();
-        Ok(())
+    }
+
+    /// Per-source pressure coefficient (`p/ρ²`, or `p` for Müller's form) and volume `m/ρ`
+    /// for `range`, so that the force loop divides nothing per pair.
+    fn coefficients(&mut self, range: std::ops::Range<usize>, muller: bool) {
+        let Particles { m, rho, p, .. } = &self.particles;
+        self.coef[range.clone()]
+            .par_chunks_mut(CHUNK)
+            .zip(self.vol[range.clone()].par_chunks_mut(CHUNK))
+            .enumerate()
+            .for_each(|(c, (coef, vol))| {
+                for k in 0..coef.len() {
+                    let i = range.start + c * CHUNK + k;
+                    coef[k] = if muller {
+                        p[i]
+                    } else {
+                        p[i] / (rho[i] * rho[i])
+                    };
+                    vol[k] = m[i] / rho[i];
+                }
+            });
     }
 
     /// Kick by `fraction·Δt`; with `drift`, then move the fluid (and moving walls) by `Δt`.
@@ -813,18 +860,19 @@ fn lattice_sum<const D: usize, K: Kernel<D>>(k: &K, dx: f64, h: f64) -> f64 {
 }
 
 /// Everything the force pass reads.
-struct ForceContext<'a, const D: usize, S> {
+struct ForceContext<'a, const D: usize, S, KD, KP> {
     m: &'a [f64],
     v: &'a [Vector<D>],
     rho: &'a [f64],
-    p: &'a [f64],
+    coef: &'a [f64],
+    vol: &'a [f64],
     wall_v: &'a [Vector<D>],
     shapes: &'a [S],
     nf: usize,
     rule: PairRule,
     visc_rule: PairRule,
-    k_pressure: &'a AnyKernel<D>,
-    k_density: &'a AnyKernel<D>,
+    k_pressure: &'a KP,
+    k_density: &'a KD,
     k_visc: &'a ViscosityLaplacian<D>,
     form: PressureForm,
     viscosity: Viscosity,
@@ -839,13 +887,14 @@ struct ForceContext<'a, const D: usize, S> {
     g: Vector<D>,
 }
 
-impl<const D: usize, S: SolverShape<D>> ForceContext<'_, D, S> {
+impl<const D: usize, S: SolverShape<D>, KD: Kernel<D>, KP: Kernel<D>>
+    ForceContext<'_, D, S, KD, KP>
+{
     /// Acceleration and `dρ/dt` of fluid particle `i` from its neighbours.
     #[inline]
     fn force(&self, i: usize, neighbours: &[crate::neighbour::Neighbour<D>]) -> (Vector<D>, f64) {
-        let (rho_i, p_i, v_i) = (self.rho[i], self.p[i], self.v[i]);
+        let (rho_i, v_i, coef_i) = (self.rho[i], self.v[i], self.coef[i]);
         let si = &self.shapes[i];
-        let pi_rho2 = p_i / (rho_i * rho_i);
         let mut a_p = Vector::<D>::zeros();
         let mut a_v = Vector::<D>::zeros();
         let mut drho = 0.0;
@@ -853,17 +902,15 @@ impl<const D: usize, S: SolverShape<D>> ForceContext<'_, D, S> {
             let j = nb.j as usize;
             let r = &nb.r;
             let sj = &self.shapes[j];
-            let (m_j, rho_j, p_j) = (self.m[j], self.rho[j], self.p[j]);
+            let (m_j, rho_j, coef_j) = (self.m[j], self.rho[j], self.coef[j]);
             let wall = j >= self.nf;
             let pk = S::pair(self.rule, self.k_pressure, si, sj, r);
-            match self.form {
-                PressureForm::Muller2003 => {
-                    a_p -= (pk.grad_i * p_i + pk.grad_j * p_j) * (0.5 * m_j / rho_j);
-                }
-                PressureForm::Monaghan1992 => {
-                    a_p -= (pk.grad_i * pi_rho2 + pk.grad_j * (p_j / (rho_j * rho_j))) * m_j;
-                }
-            }
+            // Müller: coef = p, times ½ m_j/ρ_j (÷ρ_i below); Monaghan: coef = p/ρ², times m_j.
+            let weight = match self.form {
+                PressureForm::Muller2003 => 0.5 * self.vol[j],
+                PressureForm::Monaghan1992 => m_j,
+            };
+            a_p -= (pk.grad_i * coef_i + pk.grad_j * coef_j) * weight;
             let v_j = if wall {
                 self.wall_v[j - self.nf]
             } else {
@@ -885,7 +932,7 @@ impl<const D: usize, S: SolverShape<D>> ForceContext<'_, D, S> {
                         self.k_visc.value(r.norm())
                     };
                     // μ/ρ_i · m_j/ρ_j with μ = ρ₀ν: symmetric in i, j (momentum conserving).
-                    a_v += (v_j - v_i) * (self.rho0_visc * nu * m_j / (rho_i * rho_j) * l);
+                    a_v += (v_j - v_i) * (self.rho0_visc * nu * self.vol[j] / rho_i * l);
                 }
                 Viscosity::Morris1997 { nu } => {
                     let g = self.mean_gradient(&pk, r);
@@ -911,9 +958,7 @@ impl<const D: usize, S: SolverShape<D>> ForceContext<'_, D, S> {
                         self.c0,
                         0.5 * (rho_i + rho_j),
                     );
-                    if pi != 0.0 {
-                        a_v -= self.mean_gradient(&pk, r) * (m_j * pi);
-                    }
+                    a_v -= self.mean_gradient(&pk, r) * (m_j * pi);
                 }
             }
         }

@@ -85,9 +85,7 @@ pub fn monaghan1992_pi(
     c_mean: f64,
     rho_mean: f64,
 ) -> f64 {
-    if v_dot_r >= 0.0 {
-        return 0.0;
-    }
-    let mu = h * v_dot_r / (r2 + eta2);
+    // Branch-free: separating pairs get μ = 0, hence Π = 0.
+    let mu = h * v_dot_r.min(0.0) / (r2 + eta2);
     (-alpha * c_mean * mu + beta * mu * mu) / rho_mean
 }

@@ -1,57 +1,68 @@
-//! The uniform cell grid: cells at least as wide as the search reach, sources binned by
-//! counting sort (stable, so particles in a cell stay in index order), queries scanning the
-//! `3^D` surrounding cells.
+//! The uniform cell grid: cells at least as wide as the search reach, sources binned by a
+//! stable counting sort (particles in a cell stay in index order), queries scanning the
+//! `3^D` surrounding cells as contiguous runs along the first direction.
+//!
+//! Sources that every query sees (`[0, n_full)`, the fluid) and sources only full queries see
+//! (`[n_full, n_sources)`, the walls) are binned separately, so a wall or probe query scans
+//! fluid candidates only. Positions are copied in cell order, so candidate reads are
+//! sequential.
 
 use super::{CHUNK, Domain, Neighbour, NeighbourError, NeighbourLists, Prune, Roles, accept};
 use crate::math::Vector;
 use crate::smoothing::KernelShape;
 use rayon::prelude::*;
+use std::ops::Range;
 
-/// A reusable uniform cell grid over a [`Domain`]. All buffers are kept between searches.
-#[derive(Clone, Debug)]
-pub struct CellGrid<const D: usize> {
+/// Below this many elements a per-particle sweep runs on one thread (less than a task's
+/// scheduling cost to split).
+const PAR_MIN: usize = 8192;
+
+/// Cell geometry of one search.
+#[derive(Clone, Copy, Debug)]
+struct Geometry<const D: usize> {
     domain: Domain<D>,
+    /// Lower corner of cell 0.
+    origin: Vector<D>,
     dims: [usize; D],
     inv_cell: [f64; D],
-    /// `cell_start[c]..cell_start[c + 1]` indexes `sorted` for cell `c`.
-    cell_start: Vec<u32>,
-    /// Source indices sorted by cell (stable).
-    sorted: Vec<u32>,
-    /// Cell of each source.
-    cell_of: Vec<u32>,
 }
 
-impl<const D: usize> CellGrid<D> {
-    /// An empty grid over `domain`.
-    pub fn new(domain: Domain<D>) -> Self {
+impl<const D: usize> Geometry<D> {
+    /// Cells over the whole domain.
+    fn new(domain: Domain<D>, reach: f64) -> Self {
+        Self::covering(domain, reach, &domain.lo, &domain.hi)
+    }
+
+    /// Cells of width `reach` over `[lo, hi]` in the open directions (the sources' bounding
+    /// box, so that a large, mostly empty domain costs nothing), over the full period in the
+    /// periodic ones.
+    fn covering(domain: Domain<D>, reach: f64, lo: &Vector<D>, hi: &Vector<D>) -> Self {
+        let mut dims = [1; D];
+        let mut inv_cell = [0.0; D];
+        let mut origin = domain.lo;
+        for d in 0..D {
+            if domain.periodic[d] {
+                let l = domain.length(d);
+                // An integer number of cells, each at least `reach` wide.
+                dims[d] = ((l / reach).floor() as usize).max(1);
+                inv_cell[d] = dims[d] as f64 / l;
+            } else {
+                origin[d] = lo[d];
+                let l = (hi[d] - lo[d]).max(0.0);
+                dims[d] = ((l / reach).floor() as usize + 1).max(1);
+                inv_cell[d] = 1.0 / reach;
+            }
+        }
         Self {
             domain,
-            dims: [1; D],
-            inv_cell: [0.0; D],
-            cell_start: Vec::new(),
-            sorted: Vec::new(),
-            cell_of: Vec::new(),
+            origin,
+            dims,
+            inv_cell,
         }
     }
 
-    /// The domain.
-    pub fn domain(&self) -> &Domain<D> {
-        &self.domain
-    }
-
-    /// Cells per direction of the last search.
-    pub fn dims(&self) -> [usize; D] {
-        self.dims
-    }
-
-    /// Sources of the last search in cell order (a stable sort by cell).
-    pub fn cell_order(&self) -> &[u32] {
-        &self.sorted
-    }
-
-    /// Heap bytes held.
-    pub fn heap_bytes(&self) -> usize {
-        (self.cell_start.capacity() + self.sorted.capacity() + self.cell_of.capacity()) * 4
+    fn n_cells(&self) -> usize {
+        self.dims.iter().product()
     }
 
     /// Cell coordinates of `x` (clamped into the grid).
@@ -59,7 +70,8 @@ impl<const D: usize> CellGrid<D> {
     fn coords(&self, x: &Vector<D>) -> [usize; D] {
         let mut c = [0usize; D];
         for d in 0..D {
-            let f = ((x[d] - self.domain.lo[d]) * self.inv_cell[d]).floor();
+            // Truncation equals floor for f > 0 (and avoids a libm call).
+            let f = (x[d] - self.origin[d]) * self.inv_cell[d];
             c[d] = if f <= 0.0 {
                 0
             } else {
@@ -76,6 +88,127 @@ impl<const D: usize> CellGrid<D> {
             l = l * self.dims[d] + c[d];
         }
         l
+    }
+}
+
+/// One set of sources sorted by cell.
+#[derive(Clone, Debug, Default)]
+struct Bins<const D: usize> {
+    /// `cell_start[c]..cell_start[c + 1]` indexes `sorted` and `xs` for cell `c`.
+    cell_start: Vec<u32>,
+    /// Source indices (global) sorted by cell, stable.
+    sorted: Vec<u32>,
+    /// Positions in `sorted` order.
+    xs: Vec<Vector<D>>,
+    /// Cell of each source.
+    cell_of: Vec<u32>,
+    /// Fill cursor per cell.
+    cursor: Vec<u32>,
+}
+
+impl<const D: usize> Bins<D> {
+    /// Counting sort of `x[range]` by cell.
+    fn fill(&mut self, geo: &Geometry<D>, x: &[Vector<D>], range: Range<usize>) {
+        let n_cells = geo.n_cells();
+        x[range.clone()]
+            .par_iter()
+            .with_min_len(PAR_MIN)
+            .map(|p| geo.linear(&geo.coords(p)) as u32)
+            .collect_into_vec(&mut self.cell_of);
+        self.cell_start.clear();
+        self.cell_start.resize(n_cells + 1, 0);
+        for &c in &self.cell_of {
+            self.cell_start[c as usize] += 1;
+        }
+        // Exclusive scan with the running sum in a register (no store-to-load chain).
+        let mut acc = 0u32;
+        for s in self.cell_start.iter_mut() {
+            let n = *s;
+            *s = acc;
+            acc += n;
+        }
+        self.cursor.clear();
+        self.cursor.extend_from_slice(&self.cell_start[..n_cells]);
+        self.sorted.clear();
+        self.sorted.resize(range.len(), 0);
+        for (k, &c) in self.cell_of.iter().enumerate() {
+            let slot = &mut self.cursor[c as usize];
+            self.sorted[*slot as usize] = (range.start + k) as u32;
+            *slot += 1;
+        }
+        self.sorted
+            .par_iter()
+            .with_min_len(PAR_MIN)
+            .map(|&j| x[j as usize])
+            .collect_into_vec(&mut self.xs);
+    }
+
+    fn heap_bytes(&self) -> usize {
+        (self.cell_start.capacity()
+            + self.sorted.capacity()
+            + self.cell_of.capacity()
+            + self.cursor.capacity())
+            * 4
+            + self.xs.capacity() * std::mem::size_of::<Vector<D>>()
+    }
+}
+
+/// The componentwise bounds of `x` (an inverted box if empty).
+fn bounding_box<const D: usize>(x: &[Vector<D>]) -> (Vector<D>, Vector<D>) {
+    let mut lo = Vector::<D>::repeat(f64::INFINITY);
+    let mut hi = Vector::<D>::repeat(f64::NEG_INFINITY);
+    for p in x {
+        lo = lo.inf(p);
+        hi = hi.sup(p);
+    }
+    if x.is_empty() {
+        (Vector::<D>::zeros(), Vector::<D>::zeros())
+    } else {
+        (lo, hi)
+    }
+}
+
+/// A reusable uniform cell grid over a [`Domain`]. All buffers are kept between searches.
+#[derive(Clone, Debug)]
+pub struct CellGrid<const D: usize> {
+    geo: Geometry<D>,
+    /// Sources seen by every query.
+    full: Bins<D>,
+    /// Sources seen by full queries only.
+    rest: Bins<D>,
+}
+
+impl<const D: usize> CellGrid<D> {
+    /// An empty grid over `domain`.
+    pub fn new(domain: Domain<D>) -> Self {
+        Self {
+            geo: Geometry::new(domain, domain.length(0).max(f64::MIN_POSITIVE)),
+            full: Bins::default(),
+            rest: Bins::default(),
+        }
+    }
+
+    /// The domain.
+    pub fn domain(&self) -> &Domain<D> {
+        &self.geo.domain
+    }
+
+    /// Cells per direction of the last search.
+    pub fn dims(&self) -> [usize; D] {
+        self.geo.dims
+    }
+
+    /// Heap bytes held.
+    pub fn heap_bytes(&self) -> usize {
+        self.full.heap_bytes() + self.rest.heap_bytes()
+    }
+
+    /// Bins `x` into cells of width at least `reach` and returns their indices in cell order
+    /// (stable): the permutation used to keep particles sorted by cell.
+    pub fn order_by_cell(&mut self, x: &[Vector<D>], reach: f64) -> &[u32] {
+        self.geo = Geometry::new(self.geo.domain, reach);
+        self.full.fill(&self.geo, x, 0..x.len());
+        &self.full.sorted
     }
 
     /// Finds, for every particle `i` in `0..x.len()`, the sources `j` with
@@ -106,9 +239,10 @@ impl<const D: usize> CellGrid<D> {
         if let Some(i) = x.iter().position(|p| !p.iter().all(|c| c.is_finite())) {
             return Err(NeighbourError::NonFinitePosition(i));
         }
+        let domain = self.geo.domain;
         for d in 0..D {
-            let l = self.domain.length(d);
-            if self.domain.periodic[d] && l < 2.0 * reach {
+            let l = domain.length(d);
+            if domain.periodic[d] && l < 2.0 * reach {
                 return Err(NeighbourError::PeriodTooShort {
                     dim: d,
                     length: l,
@@ -116,8 +250,11 @@ impl<const D: usize> CellGrid<D> {
                 });
             }
         }
-        self.set_dims(reach);
-        self.bin(&x[..roles.n_sources]);
+        let (lo, hi) = bounding_box(&x[..roles.n_sources]);
+        self.geo = Geometry::covering(domain, reach, &lo, &hi);
+        let split = roles.n_full.min(roles.n_sources);
+        self.full.fill(&self.geo, x, 0..split);
+        self.rest.fill(&self.geo, x, split..roles.n_sources);
 
         out.reset(x.len());
         let this = &*self;
@@ -138,61 +275,9 @@ impl<const D: usize> CellGrid<D> {
         Ok(())
     }
 
-    /// Bins `x` into cells of width at least `reach` and returns their indices in cell order
-    /// (stable): the permutation used to keep particles sorted by cell.
-    pub fn order_by_cell(&mut self, x: &[Vector<D>], reach: f64) -> &[u32] {
-        self.set_dims(reach);
-        self.bin(x);
-        &self.sorted
-    }
-
-    fn set_dims(&mut self, reach: f64) {
-        for d in 0..D {
-            let l = self.domain.length(d);
-            if self.domain.periodic[d] {
-                // An integer number of cells, each at least `reach` wide.
-                self.dims[d] = ((l / reach).floor() as usize).max(1);
-                self.inv_cell[d] = self.dims[d] as f64 / l;
-            } else {
-                self.dims[d] = ((l / reach).ceil() as usize).max(1);
-                self.inv_cell[d] = 1.0 / reach;
-            }
-        }
-    }
-
-    /// Counting sort of the sources by cell.
-    fn bin(&mut self, sources: &[Vector<D>]) {
-        let n_cells: usize = self.dims.iter().product();
-        let mut cell_of = std::mem::take(&mut self.cell_of);
-        let this = &*self;
-        sources
-            .par_iter()
-            .map(|p| this.linear(&this.coords(p)) as u32)
-            .collect_into_vec(&mut cell_of);
-        self.cell_of = cell_of;
-        self.cell_start.clear();
-        self.cell_start.resize(n_cells + 1, 0);
-        for &c in &self.cell_of {
-            self.cell_start[c as usize + 1] += 1;
-        }
-        for c in 0..n_cells {
-            self.cell_start[c + 1] += self.cell_start[c];
-        }
-        self.sorted.clear();
-        self.sorted.resize(sources.len(), 0);
-        // Stable fill, using `cell_start[c]` as the cursor of cell `c`; shifted back below.
-        for (i, &c) in self.cell_of.iter().enumerate() {
-            let slot = &mut self.cell_start[c as usize];
-            self.sorted[*slot as usize] = i as u32;
-            *slot += 1;
-        }
-        for c in (1..=n_cells).rev() {
-            self.cell_start[c] = self.cell_start[c - 1];
-        }
-        self.cell_start[0] = 0;
-    }
-
-    /// Appends the neighbours of `i` to `out` in the fixed order.
+    /// Appends the neighbours of `i` to `out` in the fixed order: rows of cells (all but
+    /// the first direction) in lexicographic order; within a row the fluid bins then the
+    /// wall bins, each as the contiguous run(s) of cells along the first direction.
     #[allow(clippy::too_many_arguments)]
     #[inline]
     fn gather<S: KernelShape<D>>(
@@ -205,16 +290,17 @@ impl<const D: usize> CellGrid<D> {
         prune: Prune,
         out: &mut Vec<Neighbour<D>>,
     ) {
+        let geo = &self.geo;
         let xi = x[i];
         let si = &shapes[i];
-        let home = self.coords(&xi);
+        let home = geo.coords(&xi);
         // Per direction, the distinct neighbouring cell coordinates in increasing offset
         // order; a periodic direction with fewer than three cells must not repeat a cell.
         let mut cand = [[0usize; 3]; D];
         let mut ncand = [0usize; D];
         for d in 0..D {
-            let n = self.dims[d];
-            let per = self.domain.periodic[d];
+            let n = geo.dims[d];
+            let per = geo.domain.periodic[d];
             for off in -1i64..=1 {
                 if per && ((n == 1 && off != 0) || (n == 2 && off == 1)) {
                     continue;
@@ -231,26 +317,65 @@ impl<const D: usize> CellGrid<D> {
                 ncand[d] += 1;
             }
         }
-        let total: usize = ncand.iter().product();
-        let mut cell = [0usize; D];
-        for k in 0..total {
-            // Lexicographic with the last direction slowest.
-            let mut rem = k;
-            for d in 0..D {
-                cell[d] = cand[d][rem % ncand[d]];
-                rem /= ncand[d];
+        // Runs of consecutive cells along direction 0 (one run unless a periodic wrap).
+        let mut runs = [(0usize, 0usize); 3];
+        let mut nruns = 0;
+        for &c in &cand[0][..ncand[0]] {
+            if nruns > 0 && runs[nruns - 1].1 + 1 == c {
+                runs[nruns - 1].1 = c;
+            } else {
+                runs[nruns] = (c, c);
+                nruns += 1;
             }
-            let l = self.linear(&cell);
-            let range = self.cell_start[l] as usize..self.cell_start[l + 1] as usize;
-            for &j in &self.sorted[range] {
-                let j = j as usize;
-                if !roles.keeps(i, j) {
-                    continue;
+        }
+        let any_periodic = geo.domain.periodic.iter().any(|&p| p);
+        let bins: &[&Bins<D>] = if i < roles.n_full {
+            &[&self.full, &self.rest]
+        } else {
+            &[&self.full]
+        };
+        let mut odo = [0usize; D];
+        loop {
+            let mut base = 0;
+            for d in (1..D).rev() {
+                base = base * geo.dims[d] + cand[d][odo[d]];
+            }
+            base *= geo.dims[0];
+            for b in bins {
+                for &(c0, c1) in &runs[..nruns] {
+                    let lo = b.cell_start[base + c0] as usize;
+                    let hi = b.cell_start[base + c1 + 1] as usize;
+                    // Branch-free append: every candidate is written to the next free slot
+                    // and the slot is kept only if the pair is accepted.
+                    out.reserve(hi - lo);
+                    let spare = out.spare_capacity_mut();
+                    let mut n = 0;
+                    for k in lo..hi {
+                        let j = b.sorted[k] as usize;
+                        let mut r = xi - b.xs[k];
+                        if any_periodic {
+                            r = geo.domain.min_image(r);
+                        }
+                        let keep = (j != i) & accept(&r, si, &shapes[j], h, prune);
+                        spare[n].write(Neighbour { r, j: j as u32 });
+                        n += keep as usize;
+                    }
+                    // SAFETY: slots `0..n` of the spare capacity were written above
+                    // (`n ≤ hi − lo ≤ spare.len()` after the `reserve`).
+                    unsafe { out.set_len(out.len() + n) };
                 }
-                let r = self.domain.min_image(xi - x[j]);
-                if accept(&r, si, &shapes[j], h, prune) {
-                    out.push(Neighbour { r, j: j as u32 });
+            }
+            let mut d = 1;
+            loop {
+                if d >= D {
+                    return;
                 }
+                odo[d] += 1;
+                if odo[d] < ncand[d] {
+                    break;
+                }
+                odo[d] = 0;
+                d += 1;
             }
         }
     }

@@ -261,16 +261,15 @@ pub(crate) fn accept<const D: usize, S: crate::smoothing::KernelShape<D>>(
     h: f64,
     prune: Prune,
 ) -> bool {
+    // Evaluated without short-circuit branches: in a disordered flow the outcome is
+    // unpredictable and a mispredicted branch costs more than the arithmetic.
     let reach = si.a().max(sj.a()) * h;
-    let r2 = r.norm_squared();
-    if r2 >= reach * reach {
-        return false;
-    }
+    let ball = r.norm_squared() < reach * reach;
     match prune {
-        Prune::Ball => true,
+        Prune::Ball => ball,
         Prune::Support => {
             let h2 = h * h;
-            si.q2(r) < h2 || sj.q2(r) < h2
+            ball & ((si.q2(r) < h2) | (sj.q2(r) < h2))
         }
     }
 }

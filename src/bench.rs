@@ -1,0 +1,285 @@
+//! The dam-break throughput benchmark of issue 4: a water column 1 wide × 2 high in a tank
+//! 4 wide, `Δx = 0.03` (2 211 fluid particles), support `2Δx`, Tait `c₀ = 62.6 m/s`, fixed
+//! `Δt = 1.8e-4`, 3000 steps, SPH and eSPH, 1 and 2 threads.
+//!
+//! Reported per run: fluid particle-steps per second, pair evaluations per second (one pair =
+//! one entry of a fluid particle's neighbour list in one step; the density and force passes
+//! both visit it), mean neighbours per fluid particle, solver heap bytes per particle (all
+//! particles, walls included) and the process's peak resident set per particle (`VmHWM`,
+//! process-wide, so it includes earlier runs and the binary), the eSPH a-distribution, and
+//! the time per pass.
+//!
+//! Entry points: [`BenchConfig`], [`run_dam_break_bench`], [`BenchTable`] (prints as
+//! markdown), [`bench_scene`], [`bench_method`].
+
+use crate::diagnostics::Outcome;
+use crate::kernel::KernelKind;
+use crate::method::{
+    Eos, EsphTerms, Method, PassTimes, Pressure, PressureForm, RunConfig, Simulation, SoundSpeed,
+    SphTerms, StepControl, Viscosity, WallCondition,
+};
+use crate::scene::{Scene, dam_break};
+use crate::smoothing::Stretch;
+use std::fmt;
+use std::time::Instant;
+
+/// What to run.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BenchConfig {
+    /// Lattice spacing (0.03).
+    pub dx: f64,
+    /// Steps per run (3000).
+    pub steps: u64,
+    /// Thread counts (1 and 2).
+    pub threads: Vec<usize>,
+    /// eSPH gain (300: `a` reaches the cap in the fast part of the flow).
+    pub gain: f64,
+    /// eSPH cap (1.8).
+    pub a_max: f64,
+}
+
+impl Default for BenchConfig {
+    fn default() -> Self {
+        Self {
+            dx: 0.03,
+            steps: 3000,
+            threads: vec![1, 2],
+            gain: 300.0,
+            a_max: 1.8,
+        }
+    }
+}
+
+/// The dam-break scene at spacing `dx` (support `2Δx`, 3 wall layers, `ρ₀ = 1000`).
+pub fn bench_scene(dx: f64) -> Scene<2> {
+    dam_break::<2>(1.0, 2.0, 4.0, 3.0, dx, 2.0 * dx, 3, 1000.0, 9.81)
+}
+
+/// The bench's SPH terms: poly6 summation density, Tait `c₀ = 62.6`, momentum-conserving
+/// pressure with the spiky gradient, Monaghan artificial viscosity `α = 0.1`.
+pub fn bench_terms() -> SphTerms {
+    SphTerms {
+        eos: Eos::Tait {
+            sound: SoundSpeed::Given { c0: 62.6 },
+            clamp_negative: true,
+        },
+        pressure: Pressure {
+            form: PressureForm::Monaghan1992,
+            kernel: KernelKind::Spiky,
+        },
+        viscosity: Viscosity::Monaghan1992 {
+            alpha: 0.1,
+            beta: 0.0,
+        },
+        ..SphTerms::default()
+    }
+}
+
+/// SPH, or eSPH with `gain` and `a_max` (average rule, metric viscosity).
+pub fn bench_method(esph: Option<Stretch>) -> Method {
+    match esph {
+        None => Method::Sph(bench_terms()),
+        Some(s) => Method::Esph(EsphTerms::from_sph(bench_terms(), s)),
+    }
+}
+
+/// The bench's run parameters: fixed `Δt = 1.8e-4`, free-slip walls, symplectic Euler.
+pub fn bench_config() -> RunConfig {
+    RunConfig {
+        step: StepControl::Fixed { dt: 1.8e-4 },
+        wall: WallCondition::FreeSlip,
+        ..RunConfig::default()
+    }
+}
+
+/// One measured run.
+#[derive(Clone, Debug)]
+pub struct BenchRow {
+    /// `"sph"` or `"esph"`.
+    pub method: &'static str,
+    /// Rayon threads.
+    pub threads: usize,
+    /// Fluid particles.
+    pub fluid: usize,
+    /// All particles (fluid and wall).
+    pub particles: usize,
+    /// Steps completed.
+    pub steps: u64,
+    /// Wall-clock seconds.
+    pub seconds: f64,
+    /// Process CPU seconds over the run (all threads), if the platform reports it.
+    pub cpu_seconds: Option<f64>,
+    /// Fluid particle-steps per second.
+    pub particle_steps_per_s: f64,
+    /// Pair evaluations per second.
+    pub pairs_per_s: f64,
+    /// Mean neighbours per fluid particle.
+    pub mean_neighbours: f64,
+    /// Solver heap bytes per particle.
+    pub heap_bytes_per_particle: f64,
+    /// Process peak RSS per particle (bytes), if the platform reports it.
+    pub peak_rss_per_particle: Option<f64>,
+    /// Mean of `a` over the run's steps.
+    pub a_mean: f64,
+    /// Largest `a` seen.
+    pub a_max: f64,
+    /// Mean fraction at the cap.
+    pub a_clamped: f64,
+    /// Time per pass.
+    pub times: PassTimes,
+    /// How the run ended.
+    pub outcome: Outcome,
+}
+
+/// All runs of a bench.
+#[derive(Clone, Debug, Default)]
+pub struct BenchTable {
+    /// One row per (method, threads).
+    pub rows: Vec<BenchRow>,
+}
+
+/// The process's peak resident set in bytes (Linux `VmHWM`).
+pub fn peak_rss_bytes() -> Option<f64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kb: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb * 1024.0)
+}
+
+/// CPU seconds used by the process so far (user + system, Linux `/proc/self/stat`, 10 ms
+/// resolution). On a shared machine wall time includes waiting for a core; CPU time does not.
+pub fn process_cpu_seconds() -> Option<f64> {
+    let stat = std::fs::read_to_string("/proc/self/stat").ok()?;
+    // Fields after the parenthesised command name; utime and stime are fields 14 and 15.
+    let rest = &stat[stat.rfind(')')? + 2..];
+    let f: Vec<&str> = rest.split_whitespace().collect();
+    let ticks: f64 = f.get(11)?.parse::<f64>().ok()? + f.get(12)?.parse::<f64>().ok()?;
+    Some(ticks / 100.0)
+}
+
+/// Runs one (method, threads) case.
+pub fn run_case(method: Method, threads: usize, config: &BenchConfig) -> BenchRow {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .expect("rayon pool");
+    pool.install(|| {
+        let scene = bench_scene(config.dx);
+        let mut sim = Simulation::new(method, scene, bench_config()).expect("bench solver");
+        let fluid = sim.particles().n_fluid();
+        let particles = sim.particles().n_sources();
+        let (mut pairs, mut a_sum, mut a_max, mut clamped) = (0u64, 0.0, 1.0f64, 0.0);
+        let cpu0 = process_cpu_seconds();
+        let start = Instant::now();
+        let outcome = sim.run(f64::INFINITY, config.steps, |_, d| {
+            pairs += d.pairs;
+            a_sum += d.a_mean;
+            a_max = a_max.max(d.a_max);
+            clamped += d.a_clamped_fraction;
+        });
+        let seconds = start.elapsed().as_secs_f64();
+        let cpu_seconds = process_cpu_seconds().zip(cpu0).map(|(b, a)| b - a);
+        let steps = match outcome {
+            Outcome::Completed { steps, .. } => steps,
+            Outcome::Unstable { step, .. } => step,
+        };
+        let n = steps.max(1) as f64;
+        BenchRow {
+            method: method.name(),
+            threads,
+            fluid,
+            particles,
+            steps,
+            seconds,
+            cpu_seconds,
+            particle_steps_per_s: fluid as f64 * steps as f64 / seconds,
+            pairs_per_s: pairs as f64 / seconds,
+            mean_neighbours: pairs as f64 / (n * fluid as f64),
+            heap_bytes_per_particle: sim.heap_bytes() as f64 / particles as f64,
+            peak_rss_per_particle: peak_rss_bytes().map(|b| b / particles as f64),
+            a_mean: a_sum / n,
+            a_max,
+            a_clamped: clamped / n,
+            times: *sim.times(),
+            outcome,
+        }
+    })
+}
+
+/// Runs SPH and eSPH at every thread count.
+pub fn run_dam_break_bench(config: &BenchConfig) -> BenchTable {
+    let stretch = Stretch {
+        gain: config.gain,
+        a_max: config.a_max,
+    };
+    let mut rows = Vec::new();
+    for method in [bench_method(None), bench_method(Some(stretch))] {
+        for &threads in &config.threads {
+            rows.push(run_case(method, threads, config));
+        }
+    }
+    BenchTable { rows }
+}
+
+impl fmt::Display for BenchTable {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        writeln!(
+            f,
+            "| method | threads | fluid | steps | wall s | CPU s | fluid particle-steps/s | pairs/s | neighbours | heap B/particle | peak RSS B/particle | a mean | a max | at cap | outcome |"
+        )?;
+        writeln!(
+            f,
+            "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
+        )?;
+        for r in &self.rows {
+            let outcome = match &r.outcome {
+                Outcome::Completed { .. } => "completed".to_string(),
+                Outcome::Unstable { step, reason, .. } => format!("unstable at {step}: {reason}"),
+            };
+            writeln!(
+                f,
+                "| {} | {} | {} | {} | {:.3} | {} | {:.3e} | {:.3e} | {:.1} | {:.0} | {} | {:.3} | {:.3} | {:.3} | {} |",
+                r.method,
+                r.threads,
+                r.fluid,
+                r.steps,
+                r.seconds,
+                r.cpu_seconds.map_or("n/a".into(), |c| format!("{c:.2}")),
+                r.particle_steps_per_s,
+                r.pairs_per_s,
+                r.mean_neighbours,
+                r.heap_bytes_per_particle,
+                r.peak_rss_per_particle
+                    .map_or("n/a".into(), |b| format!("{b:.0}")),
+                r.a_mean,
+                r.a_max,
+                r.a_clamped,
+                outcome
+            )?;
+        }
+        writeln!(f)?;
+        writeln!(f, "Time per step by pass (µs):")?;
+        writeln!(f)?;
+        let names: Vec<&str> = PassTimes::default().entries().iter().map(|e| e.0).collect();
+        writeln!(f, "| method | threads | {} | total |", names.join(" | "))?;
+        writeln!(f, "|---|---|{}---|", "---|".repeat(names.len()))?;
+        for r in &self.rows {
+            let n = r.steps.max(1) as f64;
+            let cells: Vec<String> = r
+                .times
+                .entries()
+                .iter()
+                .map(|e| format!("{:.1}", e.1.as_secs_f64() * 1e6 / n))
+                .collect();
+            writeln!(
+                f,
+                "| {} | {} | {} | {:.1} |",
+                r.method,
+                r.threads,
+                cells.join(" | "),
+                r.times.total().as_secs_f64() * 1e6 / n
+            )?;
+        }
+        Ok(())
+    }
+}
