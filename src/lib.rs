@@ -7,6 +7,7 @@
 //!
 //! ## Map of the modules
 //!
+//! - [`analytic`]: exact solutions (start-up Poiseuille, Taylor–Green).
 //! - [`math`]: `Vector<D>`, `Tensor<D>` (nalgebra, const generic dimension).
 //! - [`kernel`]: poly6, spiky, Müller viscosity and its Laplacian kernel, cubic B-spline,
 //!   Wendland C2, quintic spline — each with value, gradient, Laplacian and normalisation.
@@ -14,7 +15,21 @@
 //!   `a(k)`, and pair rules.
 //! - [`quadrature`]: adaptive Gauss–Kronrod and ball integration (the normalisation oracle).
 //! - [`rng`]: SplitMix64, a version-stable seeded generator.
+//! - [`particles`]: struct-of-arrays particle state (fluid, wall, probe), generic over `D`.
+//! - [`neighbour`]: cell-grid neighbour search (periodic, ellipsoid-aware, CSR lists in a fixed
+//!   order, thread-count independent) and its brute-force oracle.
+//! - [`scene`]: lattice fill, seeded jitter, wall layers, periodic box, hydrostatic tank, dam
+//!   break, Couette channel.
+//! - [`method`]: the `sph | esph` method spec (EOS, pressure, viscosity, Adami 2012 walls,
+//!   integrators) and the time-stepping solver, generic over the kernel shape.
+//! - [`diagnostics`]: per-step conserved quantities, density error, a-distribution; run
+//!   outcomes (`unstable { t, step, reason }`).
+//! - [`vtk`]: VTK XML snapshots (`.vtu` frames and a `.pvd` series).
+//! - [`bench`]: the dam-break throughput benchmark of issue 4.
+//! - [`surface`]: implicit surface from particles, mean-curvature-flow smoothing, marching
+//!   squares and marching tetrahedra, SVG/PLY export.
 
+pub mod analytic;
 pub mod bench;
 pub mod diagnostics;
 pub mod kernel;
@@ -26,3 +41,5 @@ pub mod quadrature;
 pub mod rng;
 pub mod scene;
 pub mod smoothing;
+pub mod surface;
+pub mod vtk;

@@ -67,7 +67,7 @@ fn isotropic_open_box_matches_brute_force_2d_and_3d() {
         check(
             d2,
             &x,
-            &vec![Isotropic; 600],
+            &[Isotropic; 600],
             0.07,
             Roles::all(600),
             Prune::Ball
@@ -79,7 +79,7 @@ fn isotropic_open_box_matches_brute_force_2d_and_3d() {
         check(
             d3,
             &x,
-            &vec![Isotropic; 800],
+            &[Isotropic; 800],
             0.15,
             Roles::all(800),
             Prune::Ball
@@ -92,33 +92,19 @@ fn periodic_boxes_match_brute_force() {
     for periodic in [[true, true], [true, false], [false, true]] {
         let d = unit_box::<2>().with_periodic(periodic);
         let x = cloud(500, &d, 3);
-        let pairs = check(
-            d,
-            &x,
-            &vec![Isotropic; 500],
-            0.08,
-            Roles::all(500),
-            Prune::Ball,
-        );
+        let pairs = check(d, &x, &[Isotropic; 500], 0.08, Roles::all(500), Prune::Ball);
         assert!(pairs > 1000);
     }
     let d = unit_box::<3>().with_periodic([true, true, true]);
     let x = cloud(700, &d, 4);
-    check(
-        d,
-        &x,
-        &vec![Isotropic; 700],
-        0.16,
-        Roles::all(700),
-        Prune::Ball,
-    );
+    check(d, &x, &[Isotropic; 700], 0.16, Roles::all(700), Prune::Ball);
 }
 
 #[test]
 fn periodic_wraparound_pairs_are_found() {
     let d = unit_box::<2>().with_periodic([true, false]);
     let x = vec![Vector::<2>::new(0.01, 0.5), Vector::<2>::new(0.99, 0.5)];
-    let pairs = check(d, &x, &vec![Isotropic; 2], 0.05, Roles::all(2), Prune::Ball);
+    let pairs = check(d, &x, &[Isotropic; 2], 0.05, Roles::all(2), Prune::Ball);
     assert_eq!(pairs, 2);
     let mut grid = CellGrid::new(d);
     let mut lists = NeighbourLists::default();
@@ -162,7 +148,7 @@ fn restricted_roles_match_brute_force() {
         n_sources: 300,
         n_full: 200,
     };
-    check(d, &x, &vec![Isotropic; 400], 0.1, roles, Prune::Ball);
+    check(d, &x, &[Isotropic; 400], 0.1, roles, Prune::Ball);
     check(
         d,
         &x,
@@ -191,14 +177,7 @@ fn degenerate_cases() {
     // All in one cell.
     let x: Vec<_> = cloud(60, &d, 11).iter().map(|p| p * 0.01).collect();
     assert_eq!(
-        check(
-            d,
-            &x,
-            &vec![Isotropic; 60],
-            0.1,
-            Roles::all(60),
-            Prune::Ball
-        ),
+        check(d, &x, &[Isotropic; 60], 0.1, Roles::all(60), Prune::Ball),
         60 * 59
     );
     // On cell boundaries: a lattice with spacing exactly the reach, plus half spacing.
@@ -221,33 +200,12 @@ fn degenerate_cases() {
     let mut x = cloud(100, &d, 12);
     x.push(Vector::<2>::new(1.3, 0.5));
     x.push(Vector::<2>::new(-0.2, -0.3));
-    check(
-        d,
-        &x,
-        &vec![Isotropic; 102],
-        0.4,
-        Roles::all(102),
-        Prune::Ball,
-    );
+    check(d, &x, &[Isotropic; 102], 0.4, Roles::all(102), Prune::Ball);
     // Periodic box with only two and one cells per direction.
     let dp = d.with_periodic([true, true]);
     let x = cloud(80, &dp, 13);
-    check(
-        dp,
-        &x,
-        &vec![Isotropic; 80],
-        0.4,
-        Roles::all(80),
-        Prune::Ball,
-    );
-    check(
-        dp,
-        &x,
-        &vec![Isotropic; 80],
-        0.5,
-        Roles::all(80),
-        Prune::Ball,
-    );
+    check(dp, &x, &[Isotropic; 80], 0.4, Roles::all(80), Prune::Ball);
+    check(dp, &x, &[Isotropic; 80], 0.5, Roles::all(80), Prune::Ball);
 }
 
 #[test]

@@ -10,6 +10,8 @@ use esph::particles::Particles;
 use esph::scene::{self, Scene};
 use esph::smoothing::PairRule;
 
+use std::f64::consts::TAU;
+
 const RHO0: f64 = 1000.0;
 
 fn tait(c0: f64) -> Eos {
@@ -284,7 +286,7 @@ fn momentum_is_conserved_by_symmetric_rules_and_not_by_own() {
         let mut s = scene::periodic_box::<2>(&Vector::<2>::new(1.0, 1.0), 0.04, 0.1, RHO0, 0.2, 3);
         for (k, v) in s.particles.v.iter_mut().enumerate() {
             let x = s.particles.x[k];
-            *v = Vector::<2>::new((6.28 * x[1]).sin(), (6.28 * x[0]).cos()) * 2.0;
+            *v = Vector::<2>::new((TAU * x[1]).sin(), (TAU * x[0]).cos()) * 2.0;
         }
         s
     };
