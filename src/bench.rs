@@ -9,6 +9,11 @@
 //! process-wide, so it includes earlier runs and the binary), the eSPH a-distribution, and
 //! the time per pass.
 //!
+//! With support `2Δx`, an eSPH gain of 150 or more drives `a` to the cap 1.8 within ~1300–1900
+//! steps, where the short axis `b·h = 1.1Δx` is narrower than the lattice and the summation
+//! density over-counts (the lattice bias of `shared/design/esph-method.md`): compression
+//! passes 20 % and the run ends as unstable. The default gain keeps the run complete.
+//!
 //! Entry points: [`BenchConfig`], [`run_dam_break_bench`], [`BenchTable`] (prints as
 //! markdown), [`bench_scene`], [`bench_method`].
 
@@ -32,7 +37,8 @@ pub struct BenchConfig {
     pub steps: u64,
     /// Thread counts (1 and 2).
     pub threads: Vec<usize>,
-    /// eSPH gain (300: `a` reaches the cap in the fast part of the flow).
+    /// eSPH gain (100: `a` grows to ≈ 1.25 in the fast part of the flow; at 150 or more `a`
+    /// reaches the cap 1.8 and the run stops on the density bound, see the module doc).
     pub gain: f64,
     /// eSPH cap (1.8).
     pub a_max: f64,
@@ -44,7 +50,7 @@ impl Default for BenchConfig {
             dx: 0.03,
             steps: 3000,
             threads: vec![1, 2],
-            gain: 300.0,
+            gain: 100.0,
             a_max: 1.8,
         }
     }

@@ -23,7 +23,7 @@ fn tait(c0: f64) -> Eos {
 
 /// Adami 2012-like tank, `g = 1`, `H = 0.5`, `Δx = H/20`, Wendland C2 with support 3.6Δx
 /// (Adami's quintic at h = 1.2Δx has support 3.6Δx), `c₀ = 10 sqrt(gH)`, α = 0.24.
-fn hydrostatic(form: PressureForm) -> (Simulation<2>, f64, f64) {
+fn hydrostatic(form: PressureForm, integrator: Integrator) -> (Simulation<2>, f64, f64) {
     let (depth, dx, g) = (0.5, 0.025, 1.0);
     let s = scene::hydrostatic_tank::<2>(1.0, depth, 0.7, dx, 3.6 * dx, 4, RHO0, g);
     let terms = SphTerms {
@@ -71,7 +71,13 @@ fn slope(points: &[(f64, f64)]) -> f64 {
 
 #[test]
 fn hydrostatic_tank_matches_rho_g_depth_and_stays_at_rest() {
-    let (mut sim, depth, g) = hydrostatic(PressureForm::Monaghan1992);
+    for integrator in [Integrator::SymplecticEuler, Integrator::Leapfrog] {
+        hydrostatic_check(integrator);
+    }
+}
+
+fn hydrostatic_check(integrator: Integrator) {
+    let (mut sim, depth, g) = hydrostatic(PressureForm::Monaghan1992, integrator);
     let mut speed_late: f64 = 0.0;
     let out = sim.run(4.0, 100_000, |_, d| {
         if d.t > 3.0 {
@@ -112,7 +118,7 @@ fn hydrostatic_tank_matches_rho_g_depth_and_stays_at_rest() {
 /// tuning constant, which hides it).
 #[test]
 fn muller2003_pressure_form_settles_at_twice_the_hydrostatic_gradient() {
-    let (mut sim, depth, g) = hydrostatic(PressureForm::Muller2003);
+    let (mut sim, depth, g) = hydrostatic(PressureForm::Muller2003, Integrator::SymplecticEuler);
     let out = sim.run(3.0, 100_000, |_, _| {});
     assert!(out.is_completed(), "{out:?}");
     let s = -slope(&probes(sim.particles(), depth - 0.09)) / (RHO0 * g);
@@ -426,4 +432,28 @@ fn failures_are_results_not_panics() {
         "{reason:?}"
     );
     assert_eq!(step, 1);
+}
+
+#[test]
+fn three_dimensional_dam_break_runs_and_conserves_mass() {
+    // 3D smoke test: a 0.3 × 0.3 × 0.6 column in a 0.9-wide tank (Δx = 0.05, 432 fluid
+    // particles: 6 × 6 × 12), SPH and eSPH, 150 steps: completes, mass is constant, the column falls.
+    let s = || scene::dam_break::<3>(0.3, 0.6, 0.9, 0.8, 0.05, 0.1, 2, RHO0, 9.81);
+    let esph = EsphTerms::from_sph(
+        dam_terms(),
+        esph::smoothing::Stretch {
+            gain: 300.0,
+            a_max: 1.8,
+        },
+    );
+    for method in [Method::Sph(dam_terms()), Method::Esph(esph)] {
+        let mut sim = Simulation::new(method, s(), RunConfig::default()).unwrap();
+        assert_eq!(sim.particles().n_fluid(), 432);
+        let mass0 = sim.particles().m[0] * 432.0;
+        let out = sim.run(1.0, 150, |_, _| {});
+        assert!(out.is_completed(), "{out:?}");
+        let d = sim.diagnostics();
+        assert!((d.mass - mass0).abs() < 1e-9 * mass0);
+        assert!(d.momentum[2] < 0.0 && d.speed_max > 0.3, "{d:?}");
+    }
 }

@@ -1,6 +1,7 @@
 //! The uniform cell grid: cells at least as wide as the search reach, sources binned by a
 //! stable counting sort (particles in a cell stay in index order), queries scanning the
-//! `3^D` surrounding cells as contiguous runs along the first direction.
+//! surrounding cells (`±SPAN` cells of width `reach/SPAN`) as contiguous runs along the first
+//! direction.
 //!
 //! Sources that every query sees (`[0, n_full)`, the fluid) and sources only full queries see
 //! (`[n_full, n_sources)`, the walls) are binned separately, so a wall or probe query scans
@@ -16,6 +17,13 @@ use std::ops::Range;
 /// Below this many elements a per-particle sweep runs on one thread (less than a task's
 /// scheduling cost to split).
 const PAR_MIN: usize = 8192;
+
+/// Cells per search reach: cells of width `reach / SPAN`, scanned `±SPAN` cells around the
+/// query. `SPAN = 2` scans `6.25 reach²` instead of `9 reach²` (30 % fewer candidates) but
+/// measured 35 % slower on the 2D dam-break bench (more cell-range look-ups for ~1 particle
+/// per cell), so reach-wide cells are used.
+const SPAN: usize = 1;
+const STENCIL: usize = 2 * SPAN + 1;
 
 /// Cell geometry of one search.
 #[derive(Clone, Copy, Debug)]
@@ -251,7 +259,7 @@ impl<const D: usize> CellGrid<D> {
             }
         }
         let (lo, hi) = bounding_box(&x[..roles.n_sources]);
-        self.geo = Geometry::covering(domain, reach, &lo, &hi);
+        self.geo = Geometry::covering(domain, reach / SPAN as f64, &lo, &hi);
         let split = roles.n_full.min(roles.n_sources);
         self.full.fill(&self.geo, x, 0..split);
         self.rest.fill(&self.geo, x, split..roles.n_sources);
@@ -295,30 +303,30 @@ impl<const D: usize> CellGrid<D> {
         let si = &shapes[i];
         let home = geo.coords(&xi);
         // Per direction, the distinct neighbouring cell coordinates in increasing offset
-        // order; a periodic direction with fewer than three cells must not repeat a cell.
-        let mut cand = [[0usize; 3]; D];
+        // order; a short periodic direction must not repeat a cell.
+        let mut cand = [[0usize; STENCIL]; D];
         let mut ncand = [0usize; D];
         for d in 0..D {
-            let n = geo.dims[d];
+            let n = geo.dims[d] as i64;
             let per = geo.domain.periodic[d];
-            for off in -1i64..=1 {
-                if per && ((n == 1 && off != 0) || (n == 2 && off == 1)) {
-                    continue;
-                }
+            for off in -(SPAN as i64)..=SPAN as i64 {
                 let c = home[d] as i64 + off;
                 let c = if per {
-                    c.rem_euclid(n as i64)
-                } else if c < 0 || c >= n as i64 {
+                    c.rem_euclid(n) as usize
+                } else if c < 0 || c >= n {
                     continue;
                 } else {
-                    c
+                    c as usize
                 };
-                cand[d][ncand[d]] = c as usize;
+                if cand[d][..ncand[d]].contains(&c) {
+                    continue;
+                }
+                cand[d][ncand[d]] = c;
                 ncand[d] += 1;
             }
         }
         // Runs of consecutive cells along direction 0 (one run unless a periodic wrap).
-        let mut runs = [(0usize, 0usize); 3];
+        let mut runs = [(0usize, 0usize); STENCIL];
         let mut nruns = 0;
         for &c in &cand[0][..ncand[0]] {
             if nruns > 0 && runs[nruns - 1].1 + 1 == c {
