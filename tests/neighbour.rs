@@ -251,3 +251,46 @@ fn one_and_two_threads_give_identical_lists() {
         "lists (including order) must not depend on the thread count"
     );
 }
+
+#[test]
+fn verlet_lists_equal_a_fresh_search_while_particles_move() {
+    use esph::neighbour::VerletSearch;
+    for periodic in [[false, false], [true, true]] {
+        let d = unit_box::<2>().with_periodic(periodic);
+        let mut x = cloud(800, &d, 17);
+        let mut g = SplitMix64::new(18);
+        let h = 0.05;
+        let mut search = VerletSearch::new(d, 0.3);
+        let mut lists = NeighbourLists::default();
+        let steps = 40;
+        for step in 0..steps {
+            // Eccentric shapes that change every step, as eSPH's do.
+            let s = ellipsoids::<2>(800, 1.6, 100 + step);
+            let roles = Roles {
+                n_sources: 700,
+                n_full: 600,
+            };
+            search
+                .update(&x, &s, h, roles, Prune::Support, &mut lists)
+                .unwrap();
+            let oracle = brute_force(&d, &x, &s, h, roles, Prune::Support);
+            for (i, expected) in oracle.iter().enumerate() {
+                let mut got = lists.of(i).to_vec();
+                got.sort_by_key(|n| n.j);
+                assert_eq!(&got, expected, "step {step}, particle {i}");
+            }
+            // Moves of up to 0.02 h per step (a rebuild every few steps), wrapped if periodic.
+            for p in &mut x {
+                *p += Vector::<2>::new(g.range(-1e-3, 1e-3), g.range(-1e-3, 1e-3));
+                if periodic[0] {
+                    *p = d.wrap(*p);
+                }
+            }
+        }
+        assert!(
+            search.rebuilds() > 1 && search.rebuilds() < steps,
+            "{}",
+            search.rebuilds()
+        );
+    }
+}

@@ -253,6 +253,9 @@ fn reorder_every() -> usize {
 fn dt_collapse() -> f64 {
     1e-3
 }
+fn skin() -> f64 {
+    0.2
+}
 
 /// Run parameters that are not part of the method.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -277,6 +280,10 @@ pub struct RunConfig {
     /// Reorder particles by cell every this many steps (0: never; default 25).
     #[serde(default = "reorder_every")]
     pub reorder_every: usize,
+    /// Verlet skin as a fraction of the search reach (default 0.2; 0 rebuilds the cell-grid
+    /// candidates every step). Results do not depend on it beyond round-off of the order.
+    #[serde(default = "skin")]
+    pub neighbour_skin: f64,
     /// Ramp gravity in over this time (Adami et al. 2012: `g(t) = g·½(sin((−½ + t/τ)π) + 1)`).
     #[serde(default)]
     pub gravity_ramp: Option<f64>,
@@ -291,6 +298,7 @@ impl Default for RunConfig {
             density_error_bound: density_bound(),
             dt_collapse: dt_collapse(),
             reorder_every: reorder_every(),
+            neighbour_skin: skin(),
             gravity_ramp: None,
         }
     }

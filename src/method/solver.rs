@@ -21,7 +21,7 @@ use super::{Density, EquationOfState, Integrator, Method, PressureForm, RunConfi
 use crate::diagnostics::{Instability, Outcome, StepDiagnostics};
 use crate::kernel::{AnyKernel, Kernel, KernelError, ViscosityLaplacian};
 use crate::math::Vector;
-use crate::neighbour::{CHUNK, CellGrid, Domain, NeighbourLists, Prune, Roles};
+use crate::neighbour::{CHUNK, Domain, NeighbourLists, Prune, Roles, VerletSearch};
 use crate::particles::{Particles, PermuteScratch};
 use crate::scene::{Scene, WallBox};
 use crate::smoothing::stretch::short_axis;
@@ -153,7 +153,7 @@ pub struct Solver<const D: usize, S: SolverShape<D>> {
     /// `b(a_max)·h`: the length of the step limits.
     step_length: f64,
     walls_move: bool,
-    grid: CellGrid<D>,
+    search: VerletSearch<D>,
     lists: NeighbourLists<D>,
     shapes: Vec<S>,
     acc: Vec<Vector<D>>,
@@ -253,7 +253,7 @@ impl<const D: usize, S: SolverShape<D>> Solver<D, S> {
             metric_viscosity: mode == ViscosityMode::Metric,
             step_length: b_min * h,
             walls_move,
-            grid: CellGrid::new(scene.domain),
+            search: VerletSearch::new(scene.domain, config.neighbour_skin),
             lists: NeighbourLists::default(),
             shapes: vec![S::default(); n],
             acc: vec![Vector::<D>::zeros(); nf],
@@ -326,7 +326,7 @@ impl<const D: usize, S: SolverShape<D>> Solver<D, S> {
     pub fn heap_bytes(&self) -> usize {
         let v = std::mem::size_of::<Vector<D>>();
         self.particles.heap_bytes()
-            + self.grid.heap_bytes()
+            + self.search.heap_bytes()
             + self.lists.heap_bytes()
             + self.shapes.capacity() * std::mem::size_of::<S>()
             + (self.acc.capacity() + self.wall_v.capacity()) * v
@@ -423,8 +423,11 @@ impl<const D: usize, S: SolverShape<D>> Solver<D, S> {
         let reach = self.h;
         for (lo, hi) in [(0, nf), (nf, ns)] {
             self.order.clear();
-            self.order
-                .extend_from_slice(self.grid.order_by_cell(&self.particles.x[lo..hi], reach));
+            self.order.extend_from_slice(
+                self.search
+                    .grid_mut()
+                    .order_by_cell(&self.particles.x[lo..hi], reach),
+            );
             self.particles
                 .permute_range(lo, &self.order, &mut self.scratch);
             if lo == 0 {
@@ -434,6 +437,7 @@ impl<const D: usize, S: SolverShape<D>> Solver<D, S> {
                 permute(&mut self.wall_v, &self.order, &mut self.tmp_v);
             }
         }
+        self.search.invalidate();
         self.times.reorder += start.elapsed();
     }
 
@@ -471,8 +475,8 @@ impl<const D: usize, S: SolverShape<D>> Solver<D, S> {
             n_sources: ns,
             n_full: nf,
         };
-        self.grid
-            .search(
+        self.search
+            .update(
                 &self.particles.x,
                 &self.shapes,
                 self.h,

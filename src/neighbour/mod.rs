@@ -13,14 +13,20 @@
 //! lexicographic order, particles in a cell by index). The lists are therefore identical for
 //! any thread count, and every sum taken over them in list order is bit-reproducible.
 //!
-//! Entry points: [`Domain`], [`Roles`], [`CellGrid::search`], [`NeighbourLists`],
-//! [`brute_force`].
+//! [`VerletSearch`] keeps cell-grid candidates within a skin and rebuilds them only when a
+//! particle may have moved into range; every step it refines them to exactly the lists a
+//! fresh search gives.
+//!
+//! Entry points: [`Domain`], [`Roles`], [`CellGrid::search`], [`VerletSearch::update`],
+//! [`NeighbourLists`], [`brute_force`].
 
 mod brute;
 mod grid;
+mod verlet;
 
 pub use brute::brute_force;
 pub use grid::CellGrid;
+pub use verlet::VerletSearch;
 
 use crate::math::Vector;
 use std::fmt;
@@ -207,7 +213,7 @@ impl<const D: usize> NeighbourLists<D> {
     }
 
     /// Prepares `n` query particles worth of (cleared) chunks, keeping buffers.
-    fn reset(&mut self, n: usize) {
+    pub(crate) fn reset(&mut self, n: usize) {
         self.n = n;
         self.chunks
             .resize_with(n.div_ceil(CHUNK), ChunkLists::default);
