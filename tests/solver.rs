@@ -42,6 +42,7 @@ fn hydrostatic(form: PressureForm, integrator: Integrator) -> (Simulation<2>, f6
     };
     let config = RunConfig {
         gravity_ramp: Some(1.0),
+        integrator,
         ..RunConfig::default()
     };
     (
