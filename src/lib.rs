@@ -28,9 +28,14 @@
 //! - [`bench`]: the dam-break throughput benchmark of issue 4.
 //! - [`surface`]: implicit surface from particles, mean-curvature-flow smoothing, marching
 //!   squares and marching tetrahedra, SVG/PLY export.
+//! - [`study`]: the study runner — TOML specs, profiles, sweeps, `--set` overrides, checks
+//!   and verdicts, least-squares fits; [`studies`]: the registry and one file per study.
+//! - [`report`]: markdown reports, CSV tables, figures (plotters, bundled font), the index.
+//! - [`cli`]: `esph list | run`.
 
 pub mod analytic;
 pub mod bench;
+pub mod cli;
 pub mod diagnostics;
 pub mod kernel;
 pub mod math;
@@ -38,8 +43,11 @@ pub mod method;
 pub mod neighbour;
 pub mod particles;
 pub mod quadrature;
+pub mod report;
 pub mod rng;
 pub mod scene;
 pub mod smoothing;
+pub mod studies;
+pub mod study;
 pub mod surface;
 pub mod vtk;
