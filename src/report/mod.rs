@@ -130,7 +130,12 @@ pub fn write_study(dir: &Path, r: &StudyReport<'_>) -> Result<(), String> {
         f.render_svg(&dir.join(format!("fig_{}.svg", f.name)))?;
         f.render_png(&dir.join(format!("fig_{}.png", f.name)))?;
     }
-    for (name, contents) in &r.summary.files {
+    let case_files = r.outputs.iter().flat_map(|o| o.files.iter());
+    let mut written = std::collections::BTreeSet::new();
+    for (name, contents) in case_files.chain(&r.summary.files) {
+        if !written.insert(name.as_str()) {
+            return Err(format!("report file `{name}` is written twice"));
+        }
         let ok = !name.is_empty()
             && !name.starts_with('.')
             && name

@@ -7,6 +7,8 @@
 //!
 //! Entry points: [`registry`], [`find`].
 
+pub mod dam_break;
+mod free_surface;
 pub mod gradient_accuracy;
 pub mod kernel_normalisation;
 pub mod surface;
@@ -18,6 +20,7 @@ pub static REGISTRY: &[&dyn Study] = &[
     &kernel_normalisation::KernelNormalisation,
     &gradient_accuracy::GradientAccuracy,
     &surface::SurfaceStudy,
+    &dam_break::DamBreak,
 ];
 
 /// Every registered study.

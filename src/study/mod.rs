@@ -261,6 +261,9 @@ pub struct CaseOutput {
     pub series: Vec<Series>,
     /// How the case ended.
     pub status: CaseStatus,
+    /// Extra files of this case written beside the report (e.g. particle snapshots), as
+    /// (file name, contents); names are `[A-Za-z0-9_.-]+` and unique across the study.
+    pub files: Vec<(String, String)>,
 }
 
 impl Default for CaseOutput {
@@ -269,6 +272,7 @@ impl Default for CaseOutput {
             metrics: Vec::new(),
             series: Vec::new(),
             status: CaseStatus::Completed,
+            files: Vec::new(),
         }
     }
 }

@@ -1,0 +1,628 @@
+//! Study `dam-break`: does the 2D collapse of a water column over a dry bed follow Martin &
+//! Moyce (1952), for SPH and eSPH, and what does each cost?
+//!
+//! Geometry: a column `column.width = a` wide and `column.height = n²a` tall at the back of a
+//! tank `tank.length` long and `tank.height` high (defaults a = 1, n² = 2, length 4a: Martin &
+//! Moyce's case and the standard SPH set-up). Any aspect ratio runs; the series are written in
+//! the Martin & Moyce scaling of the case's own column: front `Z = z/a` against
+//! `T = n·t·sqrt(g/a)`, residual height at the back wall `H = η/(n²a)` against `τ = t·sqrt(g/a)`
+//! (no factor n: the two time scales differ). The reference tables are for n² = 2 only, so
+//! the errors against them are recorded only when the case's n² is 2.
+//!
+//! Physics: Tait EOS with `c₀ = mach_factor·sqrt(2gH)` (the EOS of every method table is set
+//! by the study from `mach_factor`; the tables must not carry `eos`), Adami 2012 walls,
+//! support `support_over_dx·Δx`, resolution `H/Δx = resolution`.
+//!
+//! Metrics per case: `front_rms_rel_err`, `front_max_rel_err` (Table 2 points until the
+//! front reaches the far wall), the same after a fitted start-up shift of the simulation to
+//! later times within `[0, max_shift_T]` (`front_shift_T`, `front_rms_rel_err_shifted`),
+//! `height_rms_rel_err` (Table 6), `compression_max` (largest `ρ/ρ₀ − 1` of any particle at
+//! any step: single-particle spikes), `compression_mean_max` (largest over time of the mean
+//! compression: the bulk) and
+//! `density_error_max` (largest `|ρ/ρ₀ − 1|`, which includes the summation-density deficit
+//! of free-surface particles), `energy_loss_frac` (the
+//! fraction of the released potential energy not found as kinetic energy at the end),
+//! `a_mean_max`, `a_max`, `a_clamped_max` (eSPH shape statistics over the run),
+//! `particle_steps`, `pair_evaluations`, `front_vs_p995_max_dx` (how far the two front
+//! definitions disagree). The summary adds `self_convergence` (RMS difference of `Z(T)`
+//! between consecutive resolutions, per variant).
+
+use super::free_surface::{Neighbourhood, interpolate, percentile, read_reference, snapshot_svg};
+use crate::diagnostics::Outcome;
+use crate::math::Vector;
+use crate::method::{Eos, Method, RunConfig, Simulation, SoundSpeed};
+use crate::particles::Kind;
+use crate::report::plot::{Axis, Curve, Figure};
+use crate::scene::dam_break;
+use crate::study::{
+    Case, CaseError, CaseOutput, CaseStatus, InputError, Metric, Progress, Series, Study, Summary,
+    SummaryInput,
+};
+use serde::Deserialize;
+use std::collections::BTreeMap;
+use std::fmt::Write;
+use std::path::PathBuf;
+
+/// The study.
+pub struct DamBreak;
+
+#[derive(Deserialize, Debug, Clone)]
+#[serde(deny_unknown_fields)]
+struct Params {
+    column: Column,
+    tank: Tank,
+    /// Column height over particle spacing.
+    resolution: f64,
+    support_over_dx: f64,
+    wall_layers: usize,
+    /// `c₀ = mach_factor · sqrt(2 g H)`.
+    mach_factor: f64,
+    g: f64,
+    rho0: f64,
+    /// Which table of `methods` this case runs.
+    variant: String,
+    methods: BTreeMap<String, Method>,
+    run: RunConfig,
+    /// End of the run in `T = n t sqrt(g/a)`.
+    t_end_front_scale: f64,
+    /// Output spacing in `T`.
+    sample_dt_front_scale: f64,
+    front: FrontParams,
+    /// Upper bound of the fitted start-up shift, in `T`.
+    max_shift_front_scale: f64,
+    /// Snapshot times in `T`.
+    snapshots_front_scale: Vec<f64>,
+}
+
+#[derive(Deserialize, Debug, Clone, Copy)]
+#[serde(deny_unknown_fields)]
+struct Column {
+    width: f64,
+    height: f64,
+}
+
+#[derive(Deserialize, Debug, Clone, Copy)]
+#[serde(deny_unknown_fields)]
+struct Tank {
+    length: f64,
+    height: f64,
+}
+
+#[derive(Deserialize, Debug, Clone, Copy)]
+#[serde(deny_unknown_fields)]
+struct FrontParams {
+    min_neighbours: usize,
+    radius_over_dx: f64,
+}
+
+impl Params {
+    fn dx(&self) -> f64 {
+        self.column.height / self.resolution
+    }
+    /// `n² = H/a`.
+    fn n2(&self) -> f64 {
+        self.column.height / self.column.width
+    }
+    /// `T / t = n sqrt(g/a)`.
+    fn front_scale(&self) -> f64 {
+        (self.n2() * self.g / self.column.width).sqrt()
+    }
+    /// `τ / t = sqrt(g/a)`.
+    fn height_scale(&self) -> f64 {
+        (self.g / self.column.width).sqrt()
+    }
+    fn c0(&self) -> f64 {
+        self.mach_factor * (2.0 * self.g * self.column.height).sqrt()
+    }
+    /// The variant's method with the study's Tait EOS.
+    fn method(&self) -> Method {
+        let eos = Eos::Tait {
+            sound: SoundSpeed::Given { c0: self.c0() },
+            clamp_negative: true,
+        };
+        let mut m = self.methods[&self.variant];
+        match &mut m {
+            Method::Sph(t) => t.eos = eos,
+            Method::Esph(t) => t.eos = eos,
+        }
+        m
+    }
+}
+
+fn bad(case: &Case, key: &str, msg: String) -> InputError {
+    InputError::key(&case.file, key, format!("case {}: {msg}", case.label))
+}
+
+fn decode(case: &Case) -> Result<Params, InputError> {
+    if let Some(toml::Value::Table(methods)) = case.params.get("methods") {
+        for (name, table) in methods {
+            if table.get("eos").is_some() {
+                return Err(bad(
+                    case,
+                    &format!("parameters.methods.{name}.eos"),
+                    "the dam-break study sets the EOS (Tait, c₀ = mach_factor·sqrt(2gH)); remove `eos`".into(),
+                ));
+            }
+        }
+    }
+    let p: Params = case.decode()?;
+    for (key, v) in [
+        ("parameters.column.width", p.column.width),
+        ("parameters.column.height", p.column.height),
+        ("parameters.resolution", p.resolution),
+        ("parameters.support_over_dx", p.support_over_dx),
+        ("parameters.mach_factor", p.mach_factor),
+        ("parameters.g", p.g),
+        ("parameters.rho0", p.rho0),
+        ("parameters.t_end_front_scale", p.t_end_front_scale),
+        ("parameters.sample_dt_front_scale", p.sample_dt_front_scale),
+    ] {
+        if !(v.is_finite() && v > 0.0) {
+            return Err(bad(case, key, format!("must be > 0, got {v}")));
+        }
+    }
+    if p.tank.length <= p.column.width || p.tank.height <= p.column.height {
+        return Err(bad(
+            case,
+            "parameters.tank",
+            format!(
+                "the tank ({} × {}) must be longer and taller than the column ({} × {})",
+                p.tank.length, p.tank.height, p.column.width, p.column.height
+            ),
+        ));
+    }
+    if !p.methods.contains_key(&p.variant) {
+        return Err(bad(
+            case,
+            "parameters.variant",
+            format!(
+                "`{}` is not a table of [parameters.methods] (has: {:?})",
+                p.variant,
+                p.methods.keys().collect::<Vec<_>>()
+            ),
+        ));
+    }
+    if (p.wall_layers as f64) < p.support_over_dx {
+        return Err(bad(
+            case,
+            "parameters.wall_layers",
+            format!(
+                "must be ≥ support_over_dx = {} for full wall support",
+                p.support_over_dx
+            ),
+        ));
+    }
+    if !(0.0..=0.2).contains(&p.max_shift_front_scale) {
+        return Err(bad(
+            case,
+            "parameters.max_shift_front_scale",
+            format!("must be in [0, 0.2], got {}", p.max_shift_front_scale),
+        ));
+    }
+    Ok(p)
+}
+
+/// One output sample.
+#[derive(Clone, Copy, Debug)]
+struct Sample {
+    t: f64,
+    /// Front (neighbour-filtered) and 99.5th percentile, distance from the back wall.
+    front: f64,
+    front_p995: f64,
+    /// Height at the back wall.
+    height: f64,
+}
+
+fn sample(x: &[Vector<2>], p: &Params, t: f64) -> Sample {
+    let dx = p.dx();
+    let hood = Neighbourhood::new(x, p.front.radius_over_dx * dx);
+    let counts = hood.counts();
+    let solid = |i: usize| counts[i] >= p.front.min_neighbours;
+    let front = (0..x.len())
+        .filter(|&i| solid(i))
+        .map(|i| x[i][0])
+        .fold(f64::NEG_INFINITY, f64::max);
+    let xs: Vec<f64> = x.iter().map(|q| q[0]).collect();
+    let height = (0..x.len())
+        .filter(|&i| solid(i) && x[i][0] < dx)
+        .map(|i| x[i][1])
+        .fold(f64::NEG_INFINITY, f64::max);
+    Sample {
+        t,
+        front: front + 0.5 * dx,
+        front_p995: percentile(&xs, 0.995) + 0.5 * dx,
+        height: height + 0.5 * dx,
+    }
+}
+
+/// RMS and max relative error of a simulated curve against reference points, with the
+/// simulation shifted later by `shift`; points outside the simulated range are skipped.
+fn errors(sim: &[(f64, f64)], reference: &[(f64, f64)], shift: f64) -> (f64, f64, usize) {
+    let mut sum = 0.0;
+    let mut max = 0.0_f64;
+    let mut n = 0;
+    for &(t, y) in reference {
+        if let Some(s) = interpolate(sim, t - shift) {
+            let e = (s - y) / y;
+            sum += e * e;
+            max = max.max(e.abs());
+            n += 1;
+        }
+    }
+    if n == 0 {
+        (f64::NAN, f64::NAN, 0)
+    } else {
+        ((sum / n as f64).sqrt(), max, n)
+    }
+}
+
+fn reference_path(file: &str) -> PathBuf {
+    crate::study::runner::project_dir()
+        .join("reference")
+        .join(file)
+}
+
+fn front_reference(tank_z: f64) -> Result<Vec<(f64, f64)>, String> {
+    let rows = read_reference(
+        &reference_path("dambreak_martin_moyce1952_n2_2_front_table2.csv"),
+        &["T", "Z"],
+    )?;
+    Ok(rows
+        .into_iter()
+        .filter(|r| r[0] > 0.0 && r[1] < tank_z)
+        .map(|r| (r[0], r[1]))
+        .collect())
+}
+
+fn height_reference() -> Result<Vec<(f64, f64)>, String> {
+    let rows = read_reference(
+        &reference_path("dambreak_martin_moyce1952_n2_2_height_table6.csv"),
+        &["tau", "H"],
+    )?;
+    Ok(rows
+        .into_iter()
+        .filter(|r| r[0] > 0.0)
+        .map(|r| (r[0], r[1]))
+        .collect())
+}
+
+fn run_case(p: &Params, case: &Case, progress: &Progress) -> Result<CaseOutput, CaseError> {
+    let err = |m: String| CaseError::new(&case.label, m);
+    let dx = p.dx();
+    let scene = dam_break::<2>(
+        p.column.width,
+        p.column.height,
+        p.tank.length,
+        p.tank.height,
+        dx,
+        p.support_over_dx * dx,
+        p.wall_layers,
+        p.rho0,
+        p.g,
+    );
+    let mut sim = Simulation::new(p.method(), scene, p.run).map_err(|e| err(e.to_string()))?;
+    let (ts, hs, a) = (p.front_scale(), p.height_scale(), p.column.width);
+    let t_end = p.t_end_front_scale / ts;
+    let sample_dt = p.sample_dt_front_scale / ts;
+    let mut out = CaseOutput::default();
+    let mut samples = vec![sample(&fluid_positions(sim.particles()), p, 0.0)];
+    let mut snapshots: Vec<f64> = p.snapshots_front_scale.iter().map(|s| s / ts).collect();
+    snapshots.sort_by(f64::total_cmp);
+    let mut snap_idx = 0;
+    let (
+        mut rho_err,
+        mut compression,
+        mut a_mean_max,
+        mut a_max,
+        mut clamped,
+        mut pairs,
+        mut steps,
+    ) = (0.0_f64, 0.0_f64, 1.0_f64, 1.0_f64, 0.0_f64, 0u64, 0u64);
+    let mut compression_mean = 0.0_f64;
+    let (ke0, pe0) = energies(sim.particles(), p.g);
+    let n_fluid = sim.particles().n_fluid();
+    let mut next = sample_dt;
+    let label = case.label.clone();
+    let mut density = Series::new(
+        "density",
+        &["T [1]", "compression_max [1]", "compression_mean [1]"],
+    );
+    let outcome = sim.run(t_end, u64::MAX, |parts, d| {
+        rho_err = rho_err.max(d.density_error_max);
+        compression = compression.max(d.compression_max);
+        compression_mean = compression_mean.max(d.compression_mean);
+        a_mean_max = a_mean_max.max(d.a_mean);
+        a_max = a_max.max(d.a_max);
+        clamped = clamped.max(d.a_clamped_fraction);
+        pairs += d.pairs;
+        steps += 1;
+        if d.t >= next {
+            samples.push(sample(&fluid_positions(parts), p, d.t));
+            density.push(
+                &label,
+                vec![d.t * ts, d.compression_max, d.compression_mean],
+            );
+            next += sample_dt;
+            progress.message(format!("{label}: T = {:.2}", d.t * ts));
+        }
+        while snap_idx < snapshots.len() && d.t >= snapshots[snap_idx] {
+            out.files.push(snapshot(parts, p, &label, d.t * ts));
+            snap_idx += 1;
+        }
+    });
+    if let Outcome::Unstable { t, step, reason } = &outcome {
+        out.status = CaseStatus::Unstable {
+            t: *t,
+            step: *step,
+            reason: reason.to_string(),
+        };
+    }
+    let mut front = Series::new("front", &["T [1]", "Z [1]", "Z_p995 [1]"]);
+    let mut height = Series::new("height", &["tau [1]", "H [1]"]);
+    let mut z_curve = Vec::new();
+    let mut h_curve = Vec::new();
+    let mut disagreement = 0.0_f64;
+    for s in &samples {
+        let (tt, z, zp) = (s.t * ts, s.front / a, s.front_p995 / a);
+        front.push(&case.label, vec![tt, z, zp]);
+        height.push(&case.label, vec![s.t * hs, s.height / p.column.height]);
+        z_curve.push((tt, z));
+        h_curve.push((s.t * hs, s.height / p.column.height));
+        disagreement = disagreement.max((s.front - s.front_p995).abs() / dx);
+    }
+    // The front stops being a surge front when it reaches the far wall.
+    let tank_z = p.tank.length / a;
+    if (p.n2() - 2.0).abs() < 1e-9 {
+        let fref = front_reference(tank_z).map_err(err)?;
+        let (rms, max, n) = errors(&z_curve, &fref, 0.0);
+        out.metric("front_rms_rel_err", rms);
+        out.metric("front_max_rel_err", max);
+        out.metric("front_reference_points", n as f64);
+        let mut best = (rms, 0.0);
+        let steps_shift = (p.max_shift_front_scale / 0.005).round() as usize;
+        for k in 1..=steps_shift {
+            let s = k as f64 * 0.005;
+            let (r, _, m) = errors(&z_curve, &fref, s);
+            if m == n && r < best.0 {
+                best = (r, s);
+            }
+        }
+        out.metric("front_rms_rel_err_shifted", best.0);
+        out.metric("front_shift_T", best.1);
+        let (hrms, hmax, hn) = errors(&h_curve, &height_reference().map_err(err)?, 0.0);
+        out.metric("height_rms_rel_err", hrms);
+        out.metric("height_max_rel_err", hmax);
+        out.metric("height_reference_points", hn as f64);
+    }
+    let (ke, pe) = energies(sim.particles(), p.g);
+    out.metric("density_error_max", rho_err);
+    out.metric("compression_max", compression);
+    out.metric("compression_mean_max", compression_mean);
+    out.metric("energy_loss_frac", (ke0 + pe0 - ke - pe) / (pe0 - pe));
+    out.metric("a_mean_max", a_mean_max);
+    out.metric("a_max", a_max);
+    out.metric("a_clamped_max", clamped);
+    out.metric("front_vs_p995_max_dx", disagreement);
+    out.metric("fluid_particles", n_fluid as f64);
+    out.metric("particle_steps", (n_fluid as u64 * steps) as f64);
+    out.metric("pair_evaluations", pairs as f64);
+    out.metric("c0", p.c0());
+    out.series.push(front);
+    out.series.push(height);
+    out.series.push(density);
+    Ok(out)
+}
+
+/// Kinetic `½Σmv²` and potential `Σ m g y` energy of the fluid.
+fn energies(parts: &crate::particles::Particles<2>, g: f64) -> (f64, f64) {
+    let nf = parts.n_fluid();
+    let ke = (0..nf)
+        .map(|i| 0.5 * parts.m[i] * parts.v[i].norm_squared())
+        .sum();
+    let pe = (0..nf).map(|i| parts.m[i] * g * parts.x[i][1]).sum();
+    (ke, pe)
+}
+
+fn fluid_positions(parts: &crate::particles::Particles<2>) -> Vec<Vector<2>> {
+    parts.x[..parts.n_fluid()].to_vec()
+}
+
+/// A snapshot coloured by speed / sqrt(2gH) (SPH) or by the stretch `a` (eSPH).
+fn snapshot(
+    parts: &crate::particles::Particles<2>,
+    p: &Params,
+    label: &str,
+    front_t: f64,
+) -> (String, String) {
+    let nf = parts.n_fluid();
+    let walls: Vec<Vector<2>> = (0..parts.n_sources())
+        .filter(|&i| parts.kind(i) == Kind::Wall)
+        .map(|i| parts.x[i])
+        .collect();
+    let esph = matches!(p.methods[&p.variant], Method::Esph(_));
+    let (values, range, what): (Vec<f64>, (f64, f64), &str) = if esph {
+        let a = parts.a[..nf].to_vec();
+        let top = a.iter().fold(1.05_f64, |m, &x| m.max(x));
+        (a, (1.0, top), "a")
+    } else {
+        let v_ref = (2.0 * p.g * p.column.height).sqrt();
+        (
+            parts.v[..nf].iter().map(|v| v.norm() / v_ref).collect(),
+            (0.0, 1.0),
+            "|v|/sqrt(2gH)",
+        )
+    };
+    let slug: String = label
+        .chars()
+        .map(|c| if c.is_ascii_alphanumeric() { c } else { '_' })
+        .collect();
+    let name = format!("snapshot_{slug}_T{front_t:.2}.svg");
+    let title = format!(
+        "{} · H/Δx = {} · T = {front_t:.2} · colour {what}",
+        p.variant, p.resolution
+    );
+    (
+        name,
+        snapshot_svg(&parts.x[..nf], &values, &walls, range, p.dx(), &title),
+    )
+}
+
+impl Study for DamBreak {
+    fn id(&self) -> &'static str {
+        "dam-break"
+    }
+
+    fn validate(&self, case: &Case) -> Result<(), InputError> {
+        decode(case).map(|_| ())
+    }
+
+    fn run_case(&self, case: &Case, progress: &Progress) -> Result<CaseOutput, CaseError> {
+        let p = decode(case).map_err(|e| CaseError::new(&case.label, e.to_string()))?;
+        run_case(&p, case, progress)
+    }
+
+    fn summarise(&self, input: &SummaryInput<'_>) -> Result<Summary, CaseError> {
+        let mut summary = Summary::default();
+        let err = |m: String| CaseError::new("summary", m);
+        let mut zfig = Figure::new(
+            "front_vs_martin_moyce",
+            "Surge front: Martin & Moyce 1952 (n² = 2) against SPH / eSPH",
+            Axis::linear("T = n t sqrt(g/a)", "1"),
+            Axis::linear("Z = z/a", "1"),
+        );
+        let mut hfig = Figure::new(
+            "height_vs_martin_moyce",
+            "Residual column height at the back wall",
+            Axis::linear("τ = t sqrt(g/a)", "1"),
+            Axis::linear("H = η/(n²a)", "1"),
+        );
+        let mut cost = Figure::new(
+            "error_vs_wall_time",
+            "Front RMS error against wall time",
+            Axis::log("wall time", "s"),
+            Axis::log("RMS relative error of Z(T)", "1"),
+        );
+        let tank_z = input
+            .cases
+            .first()
+            .and_then(|c| decode(c).ok())
+            .map_or(4.0, |p| p.tank.length / p.column.width);
+        zfig.push(Curve::reference(
+            "Martin & Moyce 1952, Table 2",
+            front_reference(tank_z).map_err(err)?,
+        ));
+        let digitised = read_reference(
+            &reference_path("dambreak_martin_moyce1952_n2_2_front_fig3_digitised_pysph.csv"),
+            &["T", "Z"],
+        )
+        .map_err(err)?;
+        let t_last = input
+            .cases
+            .iter()
+            .filter_map(|c| decode(c).ok())
+            .map(|p| p.t_end_front_scale)
+            .fold(0.0, f64::max);
+        zfig.push(Curve::points(
+            "Martin & Moyce 1952, Fig. 3 (digitised, both sizes)",
+            digitised
+                .iter()
+                .filter(|r| r[0] <= t_last)
+                .map(|r| (r[0], r[1]))
+                .collect(),
+        ));
+        hfig.push(Curve::reference(
+            "Martin & Moyce 1952, Table 6",
+            height_reference().map_err(err)?,
+        ));
+        let mut by_variant: BTreeMap<String, Vec<(f64, Vec<(f64, f64)>, f64, f64)>> =
+            BTreeMap::new();
+        let mut md = String::new();
+        let _ = writeln!(
+            md,
+            "### Front and height against Martin & Moyce 1952\n\n| case | status | front RMS | front max | shift T | RMS shifted | height RMS | max compression | energy lost | mean a (max over t) | max a | wall s |\n| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"
+        );
+        for (case, out) in input.cases.iter().zip(input.outputs) {
+            let p = decode(case).map_err(|e| err(e.to_string()))?;
+            let g = |k: &str| out.get(k).unwrap_or(f64::NAN);
+            let status = match &out.status {
+                CaseStatus::Completed => "completed".to_string(),
+                CaseStatus::Unstable { t, reason, .. } => format!(
+                    "unstable at T = {:.2}, because {reason}",
+                    t * p.front_scale()
+                ),
+            };
+            let _ = writeln!(
+                md,
+                "| `{}` | {status} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.4} | {:.3} | {:.1} |",
+                case.label,
+                g("front_rms_rel_err"),
+                g("front_max_rel_err"),
+                g("front_shift_T"),
+                g("front_rms_rel_err_shifted"),
+                g("height_rms_rel_err"),
+                g("compression_max"),
+                g("energy_loss_frac"),
+                g("a_mean_max"),
+                g("a_max"),
+                g("wall_s"),
+            );
+            let series = |name: &str, col: usize| -> Vec<(f64, f64)> {
+                out.series
+                    .iter()
+                    .filter(|s| s.name == name)
+                    .flat_map(|s| s.rows.iter())
+                    .map(|(_, r)| (r[0], r[col]))
+                    .collect()
+            };
+            let name = format!("{} H/Δx={}", p.variant, p.resolution);
+            let z = series("front", 1);
+            zfig.push(Curve::line(name.clone(), z.clone()));
+            hfig.push(Curve::line(name, series("height", 1)));
+            by_variant.entry(p.variant.clone()).or_default().push((
+                p.resolution,
+                z,
+                g("wall_s"),
+                g("front_rms_rel_err"),
+            ));
+        }
+        let _ = writeln!(
+            md,
+            "\nZ is the furthest fluid particle with at least the stated number of neighbours (plus Δx/2); the 99.5th-percentile front is in `series_front.csv` (`Z_p995`). A positive shift moves the simulation later (the experiment's gate needs time to open).\n\n### Self-convergence\n\n| variant | resolutions | RMS ΔZ between them |\n| --- | --- | --- |"
+        );
+        for (variant, mut runs) in by_variant {
+            runs.sort_by(|a, b| a.0.total_cmp(&b.0));
+            cost.push(Curve::line(
+                variant.clone(),
+                runs.iter().map(|r| (r.2, r.3)).collect(),
+            ));
+            for w in runs.windows(2) {
+                let (coarse, fine) = (&w[0], &w[1]);
+                let diffs: Vec<f64> = fine
+                    .1
+                    .iter()
+                    .filter_map(|&(t, z)| interpolate(&coarse.1, t).map(|zc| (z - zc).powi(2)))
+                    .collect();
+                let rms = (diffs.iter().sum::<f64>() / diffs.len().max(1) as f64).sqrt();
+                let label = format!(
+                    "group=convergence;variant={variant};resolutions={}-{}",
+                    coarse.0, fine.0
+                );
+                summary.metrics.push(Metric {
+                    case: label,
+                    name: "self_convergence_rms_dz".into(),
+                    value: rms,
+                });
+                let _ = writeln!(md, "| {variant} | {} → {} | {rms:.4} |", coarse.0, fine.0);
+            }
+        }
+        md.push('\n');
+        for out in input.outputs {
+            for (name, _) in &out.files {
+                let _ = writeln!(md, "![{name}]({name})\n");
+            }
+        }
+        summary.figures = vec![zfig, hfig, cost];
+        summary.markdown = md;
+        Ok(summary)
+    }
+}

@@ -1,0 +1,215 @@
+//! Free-surface measurements shared by the dam-break and colliding-column studies: surge
+//! fronts robust to stray droplets, column heights, droplet counts, reference tables, and
+//! particle snapshots as SVG.
+//!
+//! - Front: the furthest fluid particle that has at least `min_neighbours` other fluid
+//!   particles within `radius` (a droplet has few), and the 99.5th percentile of the
+//!   positions; both are reported. A particle centre sits `Δx/2` inside the fluid it
+//!   represents, so the front (and height) add `Δx/2`.
+//! - Droplets: connected components (linked within `radius`) of fewer than
+//!   `min_neighbours + 1` particles.
+//!
+//! Entry points: [`Neighbourhood`], [`percentile`], [`read_reference`], [`snapshot_svg`],
+//! [`interpolate`].
+
+use crate::math::Vector;
+use std::collections::HashMap;
+use std::fmt::Write as _;
+use std::path::Path;
+
+/// Fluid particles binned in cells of size `radius` for fixed-radius counts (2D).
+pub struct Neighbourhood<'a> {
+    x: &'a [Vector<2>],
+    radius: f64,
+    cells: HashMap<(i64, i64), Vec<usize>>,
+}
+
+impl<'a> Neighbourhood<'a> {
+    /// Bins `x`.
+    pub fn new(x: &'a [Vector<2>], radius: f64) -> Self {
+        let mut cells: HashMap<(i64, i64), Vec<usize>> = HashMap::new();
+        for (i, p) in x.iter().enumerate() {
+            cells.entry(Self::cell(p, radius)).or_default().push(i);
+        }
+        Self { x, radius, cells }
+    }
+
+    fn cell(p: &Vector<2>, r: f64) -> (i64, i64) {
+        ((p[0] / r).floor() as i64, (p[1] / r).floor() as i64)
+    }
+
+    /// Indices of the other particles within `radius` of particle `i`.
+    pub fn neighbours(&self, i: usize) -> impl Iterator<Item = usize> + '_ {
+        let (cx, cy) = Self::cell(&self.x[i], self.radius);
+        let r2 = self.radius * self.radius;
+        (-1..=1)
+            .flat_map(move |dx| (-1..=1).map(move |dy| (cx + dx, cy + dy)))
+            .filter_map(|c| self.cells.get(&c))
+            .flatten()
+            .copied()
+            .filter(move |&j| j != i && (self.x[j] - self.x[i]).norm_squared() < r2)
+    }
+
+    /// Number of other particles within `radius` of each particle.
+    pub fn counts(&self) -> Vec<usize> {
+        (0..self.x.len())
+            .map(|i| self.neighbours(i).count())
+            .collect()
+    }
+
+    /// Connected components (particles linked within `radius`), as sizes, largest first.
+    pub fn component_sizes(&self) -> Vec<usize> {
+        let n = self.x.len();
+        let mut seen = vec![false; n];
+        let mut sizes = Vec::new();
+        let mut stack = Vec::new();
+        for start in 0..n {
+            if seen[start] {
+                continue;
+            }
+            seen[start] = true;
+            stack.push(start);
+            let mut size = 0;
+            while let Some(i) = stack.pop() {
+                size += 1;
+                for j in self.neighbours(i) {
+                    if !seen[j] {
+                        seen[j] = true;
+                        stack.push(j);
+                    }
+                }
+            }
+            sizes.push(size);
+        }
+        sizes.sort_unstable_by(|a, b| b.cmp(a));
+        sizes
+    }
+}
+
+/// The `q`-quantile (0..1) of `values` by linear interpolation between order statistics.
+pub fn percentile(values: &[f64], q: f64) -> f64 {
+    if values.is_empty() {
+        return f64::NAN;
+    }
+    let mut v = values.to_vec();
+    v.sort_by(f64::total_cmp);
+    let pos = q.clamp(0.0, 1.0) * (v.len() - 1) as f64;
+    let (lo, hi) = (pos.floor() as usize, pos.ceil() as usize);
+    v[lo] + (v[hi] - v[lo]) * (pos - lo as f64)
+}
+
+/// Linear interpolation of a sampled curve `(x, y)` (x increasing) at `x0`; `None` outside.
+pub fn interpolate(curve: &[(f64, f64)], x0: f64) -> Option<f64> {
+    let k = curve
+        .windows(2)
+        .position(|w| w[0].0 <= x0 && x0 <= w[1].0)?;
+    let ((x1, y1), (x2, y2)) = (curve[k], curve[k + 1]);
+    Some(if x2 > x1 {
+        y1 + (y2 - y1) * (x0 - x1) / (x2 - x1)
+    } else {
+        y1
+    })
+}
+
+/// Reads columns of a reference CSV (`#` comment lines, a header) as numbers; rows where
+/// any requested column is empty or not a number are skipped.
+pub fn read_reference(path: &Path, columns: &[&str]) -> Result<Vec<Vec<f64>>, String> {
+    let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let mut lines = text
+        .lines()
+        .filter(|l| !l.starts_with('#') && !l.trim().is_empty());
+    let header: Vec<&str> = lines
+        .next()
+        .ok_or("empty reference file")?
+        .split(',')
+        .collect();
+    let idx: Vec<usize> = columns
+        .iter()
+        .map(|c| {
+            header
+                .iter()
+                .position(|h| h == c)
+                .ok_or_else(|| format!("{}: no column `{c}` (has {header:?})", path.display()))
+        })
+        .collect::<Result<_, _>>()?;
+    Ok(lines
+        .filter_map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            idx.iter()
+                .map(|&i| f.get(i)?.trim().parse::<f64>().ok())
+                .collect()
+        })
+        .collect())
+}
+
+/// An SVG of particles coloured by `value` on `[lo, hi]` (blue → red), with walls grey.
+pub fn snapshot_svg(
+    fluid: &[Vector<2>],
+    value: &[f64],
+    walls: &[Vector<2>],
+    range: (f64, f64),
+    dx: f64,
+    title: &str,
+) -> String {
+    let (mut lo, mut hi) = (
+        Vector::<2>::repeat(f64::INFINITY),
+        Vector::<2>::repeat(f64::NEG_INFINITY),
+    );
+    for p in fluid.iter().chain(walls) {
+        lo = lo.inf(p);
+        hi = hi.sup(p);
+    }
+    let width = 760.0;
+    let scale = width / (hi[0] - lo[0] + 2.0 * dx);
+    let height = (hi[1] - lo[1] + 2.0 * dx) * scale;
+    let map = |p: &Vector<2>| ((p[0] - lo[0] + dx) * scale, (hi[1] - p[1] + dx) * scale);
+    let r = 0.5 * dx * scale;
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{width:.0}" height="{:.0}" viewBox="0 0 {width:.1} {:.1}">"#,
+        height + 28.0,
+        height + 28.0
+    );
+    let _ = writeln!(s, r#"<rect width="100%" height="100%" fill="white"/>"#);
+    for p in walls {
+        let (x, y) = map(p);
+        let _ = writeln!(
+            s,
+            r##"<circle cx="{x:.1}" cy="{y:.1}" r="{r:.2}" fill="#bbb"/>"##
+        );
+    }
+    for (p, v) in fluid.iter().zip(value) {
+        let (x, y) = map(p);
+        let t = ((v - range.0) / (range.1 - range.0)).clamp(0.0, 1.0);
+        let (cr, cg, cb) = colour(t);
+        let _ = writeln!(
+            s,
+            r#"<circle cx="{x:.1}" cy="{y:.1}" r="{r:.2}" fill="rgb({cr},{cg},{cb})"/>"#
+        );
+    }
+    let _ = writeln!(
+        s,
+        r#"<text x="6" y="{:.1}" font-family="sans-serif" font-size="13">{title} (colour: {:.3} blue … {:.3} red)</text>"#,
+        height + 20.0,
+        range.0,
+        range.1
+    );
+    s.push_str("</svg>\n");
+    s
+}
+
+/// A blue → cyan → yellow → red ramp.
+fn colour(t: f64) -> (u8, u8, u8) {
+    let stops = [
+        (0.0, (49, 54, 149)),
+        (0.35, (116, 173, 209)),
+        (0.65, (254, 224, 144)),
+        (1.0, (215, 48, 39)),
+    ];
+    let k = stops.windows(2).position(|w| t <= w[1].0).unwrap_or(2);
+    let ((t0, c0), (t1, c1)) = (stops[k], stops[k + 1]);
+    let f = ((t - t0) / (t1 - t0)).clamp(0.0, 1.0);
+    let mix = |a: u8, b: u8| (a as f64 + (b as f64 - a as f64) * f).round() as u8;
+    (mix(c0.0, c1.0), mix(c0.1, c1.1), mix(c0.2, c1.2))
+}
