@@ -27,10 +27,13 @@
 //! definitions disagree). The summary adds `self_convergence` (RMS difference of `Z(T)`
 //! between consecutive resolutions, per variant).
 
-use super::free_surface::{Neighbourhood, interpolate, percentile, read_reference, snapshot_svg};
+use super::free_surface::{
+    Neighbourhood, energies, interpolate, percentile, read_reference, reject_method_eos,
+    snapshot_svg, with_tait,
+};
 use crate::diagnostics::Outcome;
 use crate::math::Vector;
-use crate::method::{Eos, Method, RunConfig, Simulation, SoundSpeed};
+use crate::method::{Method, RunConfig, Simulation};
 use crate::particles::Kind;
 use crate::report::plot::{Axis, Curve, Figure};
 use crate::scene::dam_break;
@@ -116,16 +119,7 @@ impl Params {
     }
     /// The variant's method with the study's Tait EOS.
     fn method(&self) -> Method {
-        let eos = Eos::Tait {
-            sound: SoundSpeed::Given { c0: self.c0() },
-            clamp_negative: true,
-        };
-        let mut m = self.methods[&self.variant];
-        match &mut m {
-            Method::Sph(t) => t.eos = eos,
-            Method::Esph(t) => t.eos = eos,
-        }
-        m
+        with_tait(self.methods[&self.variant], self.c0())
     }
 }
 
@@ -134,17 +128,7 @@ fn bad(case: &Case, key: &str, msg: String) -> InputError {
 }
 
 fn decode(case: &Case) -> Result<Params, InputError> {
-    if let Some(toml::Value::Table(methods)) = case.params.get("methods") {
-        for (name, table) in methods {
-            if table.get("eos").is_some() {
-                return Err(bad(
-                    case,
-                    &format!("parameters.methods.{name}.eos"),
-                    "the dam-break study sets the EOS (Tait, c₀ = mach_factor·sqrt(2gH)); remove `eos`".into(),
-                ));
-            }
-        }
-    }
+    reject_method_eos(case)?;
     let p: Params = case.decode()?;
     for (key, v) in [
         ("parameters.column.width", p.column.width),
@@ -413,16 +397,6 @@ fn run_case(p: &Params, case: &Case, progress: &Progress) -> Result<CaseOutput, 
     Ok(out)
 }
 
-/// Kinetic `½Σmv²` and potential `Σ m g y` energy of the fluid.
-fn energies(parts: &crate::particles::Particles<2>, g: f64) -> (f64, f64) {
-    let nf = parts.n_fluid();
-    let ke = (0..nf)
-        .map(|i| 0.5 * parts.m[i] * parts.v[i].norm_squared())
-        .sum();
-    let pe = (0..nf).map(|i| parts.m[i] * g * parts.x[i][1]).sum();
-    (ke, pe)
-}
-
 fn fluid_positions(parts: &crate::particles::Particles<2>) -> Vec<Vector<2>> {
     parts.x[..parts.n_fluid()].to_vec()
 }
@@ -465,6 +439,14 @@ fn snapshot(
         name,
         snapshot_svg(&parts.x[..nf], &values, &walls, range, p.dx(), &title),
     )
+}
+
+/// One variant at one resolution, for the self-convergence table and the cost figure.
+struct ResolutionRun {
+    resolution: f64,
+    front: Vec<(f64, f64)>,
+    wall_s: f64,
+    front_rms: f64,
 }
 
 impl Study for DamBreak {
@@ -534,8 +516,7 @@ impl Study for DamBreak {
             "Martin & Moyce 1952, Table 6",
             height_reference().map_err(err)?,
         ));
-        let mut by_variant: BTreeMap<String, Vec<(f64, Vec<(f64, f64)>, f64, f64)>> =
-            BTreeMap::new();
+        let mut by_variant: BTreeMap<String, Vec<ResolutionRun>> = BTreeMap::new();
         let mut md = String::new();
         let _ = writeln!(
             md,
@@ -578,41 +559,48 @@ impl Study for DamBreak {
             let z = series("front", 1);
             zfig.push(Curve::line(name.clone(), z.clone()));
             hfig.push(Curve::line(name, series("height", 1)));
-            by_variant.entry(p.variant.clone()).or_default().push((
-                p.resolution,
-                z,
-                g("wall_s"),
-                g("front_rms_rel_err"),
-            ));
+            by_variant
+                .entry(p.variant.clone())
+                .or_default()
+                .push(ResolutionRun {
+                    resolution: p.resolution,
+                    front: z,
+                    wall_s: g("wall_s"),
+                    front_rms: g("front_rms_rel_err"),
+                });
         }
         let _ = writeln!(
             md,
             "\nZ is the furthest fluid particle with at least the stated number of neighbours (plus Δx/2); the 99.5th-percentile front is in `series_front.csv` (`Z_p995`). A positive shift moves the simulation later (the experiment's gate needs time to open).\n\n### Self-convergence\n\n| variant | resolutions | RMS ΔZ between them |\n| --- | --- | --- |"
         );
         for (variant, mut runs) in by_variant {
-            runs.sort_by(|a, b| a.0.total_cmp(&b.0));
+            runs.sort_by(|a, b| a.resolution.total_cmp(&b.resolution));
             cost.push(Curve::line(
                 variant.clone(),
-                runs.iter().map(|r| (r.2, r.3)).collect(),
+                runs.iter().map(|r| (r.wall_s, r.front_rms)).collect(),
             ));
             for w in runs.windows(2) {
                 let (coarse, fine) = (&w[0], &w[1]);
                 let diffs: Vec<f64> = fine
-                    .1
+                    .front
                     .iter()
-                    .filter_map(|&(t, z)| interpolate(&coarse.1, t).map(|zc| (z - zc).powi(2)))
+                    .filter_map(|&(t, z)| interpolate(&coarse.front, t).map(|zc| (z - zc).powi(2)))
                     .collect();
                 let rms = (diffs.iter().sum::<f64>() / diffs.len().max(1) as f64).sqrt();
                 let label = format!(
                     "group=convergence;variant={variant};resolutions={}-{}",
-                    coarse.0, fine.0
+                    coarse.resolution, fine.resolution
                 );
                 summary.metrics.push(Metric {
                     case: label,
                     name: "self_convergence_rms_dz".into(),
                     value: rms,
                 });
-                let _ = writeln!(md, "| {variant} | {} → {} | {rms:.4} |", coarse.0, fine.0);
+                let _ = writeln!(
+                    md,
+                    "| {variant} | {} → {} | {rms:.4} |",
+                    coarse.resolution, fine.resolution
+                );
             }
         }
         md.push('\n');

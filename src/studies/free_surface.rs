@@ -9,10 +9,17 @@
 //! - Droplets: connected components (linked within `radius`) of fewer than
 //!   `min_neighbours + 1` particles.
 //!
+//! - EOS: free-surface studies set a Tait EOS with `c₀` from the column height
+//!   ([`with_tait`]); a method table that carries its own `eos` is rejected
+//!   ([`reject_method_eos`]), so no value in a study file is silently ignored.
+//!
 //! Entry points: [`Neighbourhood`], [`percentile`], [`read_reference`], [`snapshot_svg`],
-//! [`interpolate`].
+//! [`interpolate`], [`energies`], [`with_tait`], [`reject_method_eos`].
 
 use crate::math::Vector;
+use crate::method::{Eos, Method, SoundSpeed};
+use crate::particles::Particles;
+use crate::study::{Case, InputError};
 use std::collections::HashMap;
 use std::fmt::Write as _;
 use std::path::Path;
@@ -212,4 +219,47 @@ fn colour(t: f64) -> (u8, u8, u8) {
     let f = ((t - t0) / (t1 - t0)).clamp(0.0, 1.0);
     let mix = |a: u8, b: u8| (a as f64 + (b as f64 - a as f64) * f).round() as u8;
     (mix(c0.0, c1.0), mix(c0.1, c1.1), mix(c0.2, c1.2))
+}
+
+/// `method` with a Tait EOS of sound speed `c0` (Becker & Teschner 2007, negative pressure
+/// clamped).
+pub fn with_tait(mut method: Method, c0: f64) -> Method {
+    let eos = Eos::Tait {
+        sound: SoundSpeed::Given { c0 },
+        clamp_negative: true,
+    };
+    match &mut method {
+        Method::Sph(t) => t.eos = eos,
+        Method::Esph(t) => t.eos = eos,
+    }
+    method
+}
+
+/// An error if any `[parameters.methods.<name>]` table sets `eos` (the study sets it).
+pub fn reject_method_eos(case: &Case) -> Result<(), InputError> {
+    if let Some(toml::Value::Table(methods)) = case.params.get("methods") {
+        for (name, table) in methods {
+            if table.get("eos").is_some() {
+                return Err(InputError::key(
+                    &case.file,
+                    format!("parameters.methods.{name}.eos"),
+                    format!(
+                        "case {}: this study sets the EOS (Tait, c₀ = mach_factor·sqrt(2gH)); remove `eos`",
+                        case.label
+                    ),
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Kinetic `½Σmv²` and potential `Σ m g y` energy of the fluid (2D, gravity along −y).
+pub fn energies(parts: &Particles<2>, g: f64) -> (f64, f64) {
+    let nf = parts.n_fluid();
+    let ke = (0..nf)
+        .map(|i| 0.5 * parts.m[i] * parts.v[i].norm_squared())
+        .sum();
+    let pe = (0..nf).map(|i| parts.m[i] * g * parts.x[i][1]).sum();
+    (ke, pe)
 }

@@ -7,6 +7,7 @@
 //!
 //! Entry points: [`registry`], [`find`].
 
+pub mod colliding_columns;
 pub mod dam_break;
 mod free_surface;
 pub mod gradient_accuracy;
@@ -21,6 +22,7 @@ pub static REGISTRY: &[&dyn Study] = &[
     &gradient_accuracy::GradientAccuracy,
     &surface::SurfaceStudy,
     &dam_break::DamBreak,
+    &colliding_columns::CollidingColumns,
 ];
 
 /// Every registered study.
