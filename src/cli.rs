@@ -51,6 +51,10 @@ pub enum Command {
         /// `sweep.<group>.<key>=[…]`. Repeatable; applies to every study run.
         #[arg(long = "set", value_name = "KEY=VALUE", value_parser = Override::parse)]
         set: Vec<Override>,
+        /// Also write the reconstructed free surface of every snapshot (studies with a
+        /// `[parameters.surface]` table; the same as `--set surface.enabled=true` there).
+        #[arg(long)]
+        surface: bool,
     },
 }
 
@@ -99,6 +103,7 @@ fn prepare(
     ids: &[String],
     profile: &str,
     set: &[Override],
+    surface: bool,
 ) -> Result<Vec<(&'static dyn Study, ResolvedSpec)>, String> {
     let registry = studies::registry();
     let chosen: Vec<&'static dyn Study> = if ids.iter().any(|i| i == "all") {
@@ -122,8 +127,22 @@ fn prepare(
     let mut out = Vec::new();
     for s in chosen {
         let spec = load_spec(project, s.id()).map_err(|e| e.to_string())?;
+        let mut set = set.to_vec();
+        if surface {
+            if spec.parameters.contains_key("surface") {
+                set.push(Override {
+                    path: "surface.enabled".into(),
+                    raw: "true".into(),
+                });
+            } else if !ids.iter().any(|i| i == "all") {
+                return Err(format!(
+                    "{}: --surface: this study has no snapshots (no [parameters.surface] table)",
+                    s.id()
+                ));
+            }
+        }
         let resolved = spec
-            .resolve(profile, set, &project.join("reference"))
+            .resolve(profile, &set, &project.join("reference"))
             .map_err(|e| e.to_string())?;
         validate_cases(s, &resolved).map_err(|e| e.to_string())?;
         out.push((s, resolved));
@@ -131,9 +150,9 @@ fn prepare(
     Ok(out)
 }
 
-fn run(ids: &[String], profile: &str, out: &Path, set: &[Override]) -> ExitCode {
+fn run(ids: &[String], profile: &str, out: &Path, set: &[Override], surface: bool) -> ExitCode {
     let project = project_dir();
-    let prepared = match prepare(&project, ids, profile, set) {
+    let prepared = match prepare(&project, ids, profile, set, surface) {
         Ok(p) => p,
         Err(e) => {
             eprintln!("error: {e}");
@@ -210,6 +229,7 @@ pub fn main_with(cli: Cli) -> ExitCode {
             out,
             jobs,
             set,
+            surface,
         } => {
             let mut builder = rayon::ThreadPoolBuilder::new();
             if let Some(n) = jobs {
@@ -220,7 +240,7 @@ pub fn main_with(cli: Cli) -> ExitCode {
                 builder = builder.num_threads(n);
             }
             match builder.build() {
-                Ok(pool) => pool.install(|| run(&studies, &profile, &out, &set)),
+                Ok(pool) => pool.install(|| run(&studies, &profile, &out, &set, surface)),
                 Err(e) => {
                     eprintln!("error: cannot start {jobs:?} worker threads: {e}");
                     ExitCode::from(1)

@@ -20,7 +20,8 @@
 //! the eSPH a-statistics and cost.
 
 use super::free_surface::{
-    Neighbourhood, energies, read_reference, reject_method_eos, snapshot_svg, with_tait,
+    Neighbourhood, SurfaceOptions, energies, read_reference, reject_method_eos, snapshot_svg,
+    with_tait,
 };
 use crate::diagnostics::Outcome;
 use crate::math::Vector;
@@ -58,6 +59,7 @@ struct Params {
     /// Output spacing in units of `sqrt(h₀/g)`.
     sample_dt: f64,
     front: FrontParams,
+    surface: SurfaceOptions,
     /// Window of the front-speed fit, in column widths from the wall.
     front_fit_from: f64,
     front_fit_to: f64,
@@ -291,7 +293,13 @@ fn run_case(p: &Params, case: &Case, progress: &Progress) -> Result<CaseOutput, 
             progress.message(format!("{label}: t = {:.2}", d.t / unit));
         }
         while snap_idx < snaps.len() && d.t >= snaps[snap_idx] {
-            out.files.push(snapshot(parts, p, &label, d.t / unit));
+            let (name, svg) = snapshot(parts, p, &label, d.t / unit);
+            if p.surface.enabled {
+                let title = format!("surface · {name}");
+                let surface = p.surface.svg(&parts.x[..parts.n_fluid()], p.dx(), &title);
+                out.files.push((format!("surface_{name}"), surface));
+            }
+            out.files.push((name, svg));
             snap_idx += 1;
         }
     });

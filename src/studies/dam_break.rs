@@ -28,8 +28,8 @@
 //! between consecutive resolutions, per variant).
 
 use super::free_surface::{
-    Neighbourhood, energies, interpolate, percentile, read_reference, reject_method_eos,
-    snapshot_svg, with_tait,
+    Neighbourhood, SurfaceOptions, energies, interpolate, percentile, read_reference,
+    reject_method_eos, snapshot_svg, with_tait,
 };
 use crate::diagnostics::Outcome;
 use crate::math::Vector;
@@ -71,6 +71,7 @@ struct Params {
     /// Output spacing in `T`.
     sample_dt_front_scale: f64,
     front: FrontParams,
+    surface: SurfaceOptions,
     /// Upper bound of the fitted start-up shift, in `T`.
     max_shift_front_scale: f64,
     /// Snapshot times in `T`.
@@ -330,7 +331,13 @@ fn run_case(p: &Params, case: &Case, progress: &Progress) -> Result<CaseOutput, 
             progress.message(format!("{label}: T = {:.2}", d.t * ts));
         }
         while snap_idx < snapshots.len() && d.t >= snapshots[snap_idx] {
-            out.files.push(snapshot(parts, p, &label, d.t * ts));
+            let (name, svg) = snapshot(parts, p, &label, d.t * ts);
+            if p.surface.enabled {
+                let title = format!("surface · {name}");
+                let surface = p.surface.svg(&parts.x[..parts.n_fluid()], p.dx(), &title);
+                out.files.push((format!("surface_{name}"), surface));
+            }
+            out.files.push((name, svg));
             snap_idx += 1;
         }
     });

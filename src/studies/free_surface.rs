@@ -13,13 +13,22 @@
 //!   ([`with_tait`]); a method table that carries its own `eos` is rejected
 //!   ([`reject_method_eos`]), so no value in a study file is silently ignored.
 //!
+//! - Surfaces: with `surface.enabled` (the `--surface` flag of `esph run`), every snapshot
+//!   also gets the reconstructed free surface ([`SurfaceOptions::svg`]): the isotropic colour
+//!   field of [`crate::surface`], smoothed by mean-curvature flow, contoured by marching
+//!   squares and drawn over the particles.
+//!
 //! Entry points: [`Neighbourhood`], [`percentile`], [`read_reference`], [`snapshot_svg`],
-//! [`interpolate`], [`energies`], [`with_tait`], [`reject_method_eos`].
+//! [`interpolate`], [`energies`], [`with_tait`], [`reject_method_eos`], [`SurfaceOptions`].
 
 use crate::math::Vector;
 use crate::method::{Eos, Method, SoundSpeed};
 use crate::particles::Particles;
 use crate::study::{Case, InputError};
+use crate::surface::marching_squares::contours;
+use crate::surface::mean_curvature::smooth;
+use crate::surface::{SurfaceKernel, colour_field};
+use serde::Deserialize;
 use std::collections::HashMap;
 use std::fmt::Write as _;
 use std::path::Path;
@@ -262,4 +271,37 @@ pub fn energies(parts: &Particles<2>, g: f64) -> (f64, f64) {
         .sum();
     let pe = (0..nf).map(|i| parts.m[i] * g * parts.x[i][1]).sum();
     (ke, pe)
+}
+
+/// Surface reconstruction of snapshots (`[parameters.surface]`).
+#[derive(Deserialize, Debug, Clone, Copy)]
+#[serde(deny_unknown_fields)]
+pub struct SurfaceOptions {
+    /// Write a surface beside every snapshot (set by `esph run --surface`).
+    pub enabled: bool,
+    /// Colour-field kernel support over `Δx` (poly6).
+    pub support_over_dx: f64,
+    /// Grid spacing over `Δx`.
+    pub grid_over_dx: f64,
+    /// Iso-level of the colour field (1/2: where a lattice's volume ends).
+    pub iso_level: f64,
+    /// Mean-curvature-flow iterations.
+    pub smoothing_iterations: usize,
+}
+
+impl SurfaceOptions {
+    /// The reconstructed surface of the fluid particles `x` (spacing `dx`) over them, as SVG.
+    pub fn svg(&self, x: &[Vector<2>], dx: f64, title: &str) -> String {
+        let v = vec![Vector::<2>::zeros(); x.len()];
+        let transforms = SurfaceKernel::Isotropic.transforms(x, &v, self.support_over_dx * dx);
+        let unit = crate::kernel::KernelKind::Poly6
+            .build::<2>(1.0)
+            .expect("poly6 is defined in 2D");
+        let phi = colour_field(&unit, &transforms, dx * dx, self.grid_over_dx * dx);
+        let lines = contours(
+            &smooth(&phi, 1.0, self.smoothing_iterations),
+            self.iso_level,
+        );
+        crate::surface::export::write_contours_svg(x, &lines, &[], title, 760.0)
+    }
 }
