@@ -15,6 +15,17 @@
 //!   `a(k)`, and pair rules.
 //! - [`quadrature`]: adaptive Gauss–Kronrod and ball integration (the normalisation oracle).
 //! - [`rng`]: SplitMix64, a version-stable seeded generator.
+//! - [`particles`]: struct-of-arrays particle state (fluid, wall, probe), generic over `D`.
+//! - [`neighbour`]: cell-grid neighbour search (periodic, ellipsoid-aware, CSR lists in a fixed
+//!   order, thread-count independent) and its brute-force oracle.
+//! - [`scene`]: lattice fill, seeded jitter, wall layers, periodic box, hydrostatic tank, dam
+//!   break, Couette channel.
+//! - [`method`]: the `sph | esph` method spec (EOS, pressure, viscosity, Adami 2012 walls,
+//!   integrators) and the time-stepping solver, generic over the kernel shape.
+//! - [`diagnostics`]: per-step conserved quantities, density error, a-distribution; run
+//!   outcomes (`unstable { t, step, reason }`).
+//! - [`vtk`]: VTK XML snapshots (`.vtu` frames and a `.pvd` series).
+//! - [`bench`]: the dam-break throughput benchmark of issue 4.
 //! - [`surface`]: implicit surface from particles, mean-curvature-flow smoothing, marching
 //!   squares and marching tetrahedra, SVG/PLY export.
 //! - [`study`]: the study runner — TOML specs, profiles, sweeps, `--set` overrides, checks
@@ -26,14 +37,21 @@
 //! - [`cli`]: `esph list | run | report | baseline diff | baseline accept`.
 
 pub mod analytic;
+pub mod bench;
 pub mod cli;
+pub mod diagnostics;
 pub mod kernel;
 pub mod math;
+pub mod method;
+pub mod neighbour;
+pub mod particles;
 pub mod quadrature;
 pub mod report;
 pub mod rng;
+pub mod scene;
 pub mod smoothing;
 pub mod studies;
 pub mod study;
 pub mod summary;
 pub mod surface;
+pub mod vtk;
