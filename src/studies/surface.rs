@@ -516,7 +516,7 @@ impl Study for SurfaceStudy {
             let (x, phi) = field::<2>(&p, &shape);
             let lines = contours(&smooth(&phi, p.beta, optimum), p.iso_level);
             let exact = exact_outline(&shape, p.dx / 4.0);
-            let name = format!("contour_{}_{}.svg", p.shape, p.kernel_shape);
+            let name = format!("contour_{}_{}_{}.svg", case.group, p.shape, p.kernel_shape);
             let title = format!(
                 "{} · {} · {optimum} MCF iterations",
                 p.shape, p.kernel_shape
