@@ -516,7 +516,12 @@ impl Study for SurfaceStudy {
             let (x, phi) = field::<2>(&p, &shape);
             let lines = contours(&smooth(&phi, p.beta, optimum), p.iso_level);
             let exact = exact_outline(&shape, p.dx / 4.0);
-            let name = format!("contour_{}_{}_{}.svg", case.group, p.shape, p.kernel_shape);
+            let slug: String = case
+                .label
+                .chars()
+                .map(|c| if c.is_ascii_alphanumeric() { c } else { '_' })
+                .collect();
+            let name = format!("contour_{slug}.svg");
             let title = format!(
                 "{} · {} · {optimum} MCF iterations",
                 p.shape, p.kernel_shape
