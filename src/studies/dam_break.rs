@@ -525,6 +525,20 @@ impl Study for DamBreak {
         ));
         let mut by_variant: BTreeMap<String, Vec<ResolutionRun>> = BTreeMap::new();
         let mut md = String::new();
+        if let Some(p) = input
+            .cases
+            .iter()
+            .filter_map(|c| decode(c).ok())
+            .find(|p| (p.n2() - 2.0).abs() >= 1e-9)
+        {
+            let _ = writeln!(
+                md,
+                "**No reference for this column.** Martin & Moyce's tables in `reference/` are for n² = 2; this run has n² = {} (column {} × {}). Fronts and heights are written in the matching scaling (T = n·t·sqrt(g/a), τ = t·sqrt(g/a)) but not compared, so the checks against Table 2 select no metric and fail.\n",
+                p.n2(),
+                p.column.width,
+                p.column.height
+            );
+        }
         let _ = writeln!(
             md,
             "### Front and height against Martin & Moyce 1952\n\n| case | status | front RMS | front max | shift T | RMS shifted | height RMS | max compression | energy lost | mean a (max over t) | max a | wall s |\n| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"
