@@ -20,8 +20,8 @@
 //! the eSPH a-statistics and cost.
 
 use super::free_surface::{
-    Neighbourhood, SurfaceOptions, energies, read_reference, reject_method_eos, snapshot_svg,
-    with_tait,
+    Column, FrontParams, Neighbourhood, Setup, SurfaceOptions, Tank, check_setup, energies,
+    read_reference, reject_method_eos, slug, snapshot_svg, wall_positions, with_tait,
 };
 use crate::diagnostics::Outcome;
 use crate::math::Vector;
@@ -67,27 +67,6 @@ struct Params {
     snapshots: Vec<f64>,
 }
 
-#[derive(Deserialize, Debug, Clone, Copy)]
-#[serde(deny_unknown_fields)]
-struct Column {
-    width: f64,
-    height: f64,
-}
-
-#[derive(Deserialize, Debug, Clone, Copy)]
-#[serde(deny_unknown_fields)]
-struct Tank {
-    length: f64,
-    height: f64,
-}
-
-#[derive(Deserialize, Debug, Clone, Copy)]
-#[serde(deny_unknown_fields)]
-struct FrontParams {
-    min_neighbours: usize,
-    radius_over_dx: f64,
-}
-
 impl Params {
     fn dx(&self) -> f64 {
         self.column.height / self.resolution
@@ -107,36 +86,32 @@ fn decode(case: &Case) -> Result<Params, InputError> {
     let bad = |key: &str, msg: String| {
         InputError::key(&case.file, key, format!("case {}: {msg}", case.label))
     };
-    for (key, v) in [
-        ("parameters.column.width", p.column.width),
-        ("parameters.column.height", p.column.height),
-        ("parameters.resolution", p.resolution),
-        ("parameters.support_over_dx", p.support_over_dx),
-        ("parameters.mach_factor", p.mach_factor),
-        ("parameters.g", p.g),
-        ("parameters.t_end", p.t_end),
-        ("parameters.sample_dt", p.sample_dt),
-    ] {
-        if !(v.is_finite() && v > 0.0) {
-            return Err(bad(key, format!("must be > 0, got {v}")));
-        }
-    }
-    if p.tank.length < 3.0 * p.column.width || p.tank.height <= p.column.height {
+    check_setup(
+        case,
+        &Setup {
+            column: p.column,
+            tank: p.tank,
+            resolution: p.resolution,
+            support_over_dx: p.support_over_dx,
+            wall_layers: p.wall_layers,
+            mach_factor: p.mach_factor,
+            g: p.g,
+            rho0: p.rho0,
+            variant: &p.variant,
+            methods: &p.methods,
+        },
+        &[
+            ("parameters.t_end", p.t_end),
+            ("parameters.sample_dt", p.sample_dt),
+        ],
+    )?;
+    if p.tank.length < 3.0 * p.column.width {
         return Err(bad(
-            "parameters.tank",
+            "parameters.tank.length",
             format!(
-                "the tank must be at least three column widths long and taller than the columns (got {} × {})",
-                p.tank.length, p.tank.height
-            ),
-        ));
-    }
-    if !p.methods.contains_key(&p.variant) {
-        return Err(bad(
-            "parameters.variant",
-            format!(
-                "`{}` is not a table of [parameters.methods] (has: {:?})",
-                p.variant,
-                p.methods.keys().collect::<Vec<_>>()
+                "must be at least three column widths ({}), got {}",
+                3.0 * p.column.width,
+                p.tank.length
             ),
         ));
     }
@@ -147,12 +122,6 @@ fn decode(case: &Case) -> Result<Params, InputError> {
         return Err(bad(
             "parameters.front_fit_to",
             "the fit window must satisfy 1 ≤ from < to and end before the tank centre".into(),
-        ));
-    }
-    if (p.wall_layers as f64) < p.support_over_dx {
-        return Err(bad(
-            "parameters.wall_layers",
-            format!("must be ≥ support_over_dx = {}", p.support_over_dx),
         ));
     }
     Ok(p)
@@ -368,17 +337,10 @@ fn slope(points: &[(f64, f64)]) -> f64 {
 
 fn snapshot(parts: &Particles<2>, p: &Params, label: &str, t: f64) -> (String, String) {
     let nf = parts.n_fluid();
-    let walls: Vec<Vector<2>> = (0..parts.n_sources())
-        .filter(|&i| parts.kind(i) == Kind::Wall)
-        .map(|i| parts.x[i])
-        .collect();
+    let walls = wall_positions(parts);
     let v_ref = (2.0 * p.g * p.column.height).sqrt();
     let speed: Vec<f64> = parts.v[..nf].iter().map(|v| v.norm() / v_ref).collect();
-    let slug: String = label
-        .chars()
-        .map(|c| if c.is_ascii_alphanumeric() { c } else { '_' })
-        .collect();
-    let name = format!("snapshot_{slug}_t{t:.2}.svg");
+    let name = format!("snapshot_{}_t{t:.2}.svg", slug(label));
     let title = format!(
         "{} · h0/Δx = {} · t = {t:.2} sqrt(h0/g) · colour |v|/sqrt(2gh0)",
         p.variant, p.resolution

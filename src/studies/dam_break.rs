@@ -28,13 +28,13 @@
 //! between consecutive resolutions, per variant).
 
 use super::free_surface::{
-    Neighbourhood, SurfaceOptions, energies, interpolate, percentile, read_reference,
-    reject_method_eos, snapshot_svg, with_tait,
+    Column, FrontParams, Neighbourhood, Setup, SurfaceOptions, Tank, check_setup, energies,
+    interpolate, percentile, read_reference, reject_method_eos, slug, snapshot_svg, wall_positions,
+    with_tait,
 };
 use crate::diagnostics::Outcome;
 use crate::math::Vector;
 use crate::method::{Method, RunConfig, Simulation};
-use crate::particles::Kind;
 use crate::report::plot::{Axis, Curve, Figure};
 use crate::scene::dam_break;
 use crate::study::{
@@ -78,27 +78,6 @@ struct Params {
     snapshots_front_scale: Vec<f64>,
 }
 
-#[derive(Deserialize, Debug, Clone, Copy)]
-#[serde(deny_unknown_fields)]
-struct Column {
-    width: f64,
-    height: f64,
-}
-
-#[derive(Deserialize, Debug, Clone, Copy)]
-#[serde(deny_unknown_fields)]
-struct Tank {
-    length: f64,
-    height: f64,
-}
-
-#[derive(Deserialize, Debug, Clone, Copy)]
-#[serde(deny_unknown_fields)]
-struct FrontParams {
-    min_neighbours: usize,
-    radius_over_dx: f64,
-}
-
 impl Params {
     fn dx(&self) -> f64 {
         self.column.height / self.resolution
@@ -131,49 +110,32 @@ fn bad(case: &Case, key: &str, msg: String) -> InputError {
 fn decode(case: &Case) -> Result<Params, InputError> {
     reject_method_eos(case)?;
     let p: Params = case.decode()?;
-    for (key, v) in [
-        ("parameters.column.width", p.column.width),
-        ("parameters.column.height", p.column.height),
-        ("parameters.resolution", p.resolution),
-        ("parameters.support_over_dx", p.support_over_dx),
-        ("parameters.mach_factor", p.mach_factor),
-        ("parameters.g", p.g),
-        ("parameters.rho0", p.rho0),
-        ("parameters.t_end_front_scale", p.t_end_front_scale),
-        ("parameters.sample_dt_front_scale", p.sample_dt_front_scale),
-    ] {
-        if !(v.is_finite() && v > 0.0) {
-            return Err(bad(case, key, format!("must be > 0, got {v}")));
-        }
-    }
-    if p.tank.length <= p.column.width || p.tank.height <= p.column.height {
+    check_setup(
+        case,
+        &Setup {
+            column: p.column,
+            tank: p.tank,
+            resolution: p.resolution,
+            support_over_dx: p.support_over_dx,
+            wall_layers: p.wall_layers,
+            mach_factor: p.mach_factor,
+            g: p.g,
+            rho0: p.rho0,
+            variant: &p.variant,
+            methods: &p.methods,
+        },
+        &[
+            ("parameters.t_end_front_scale", p.t_end_front_scale),
+            ("parameters.sample_dt_front_scale", p.sample_dt_front_scale),
+        ],
+    )?;
+    if p.tank.length <= p.column.width {
         return Err(bad(
             case,
-            "parameters.tank",
+            "parameters.tank.length",
             format!(
-                "the tank ({} × {}) must be longer and taller than the column ({} × {})",
-                p.tank.length, p.tank.height, p.column.width, p.column.height
-            ),
-        ));
-    }
-    if !p.methods.contains_key(&p.variant) {
-        return Err(bad(
-            case,
-            "parameters.variant",
-            format!(
-                "`{}` is not a table of [parameters.methods] (has: {:?})",
-                p.variant,
-                p.methods.keys().collect::<Vec<_>>()
-            ),
-        ));
-    }
-    if (p.wall_layers as f64) < p.support_over_dx {
-        return Err(bad(
-            case,
-            "parameters.wall_layers",
-            format!(
-                "must be ≥ support_over_dx = {} for full wall support",
-                p.support_over_dx
+                "must exceed the column width {}, got {}",
+                p.column.width, p.tank.length
             ),
         ));
     }
@@ -416,10 +378,7 @@ fn snapshot(
     front_t: f64,
 ) -> (String, String) {
     let nf = parts.n_fluid();
-    let walls: Vec<Vector<2>> = (0..parts.n_sources())
-        .filter(|&i| parts.kind(i) == Kind::Wall)
-        .map(|i| parts.x[i])
-        .collect();
+    let walls = wall_positions(parts);
     let esph = matches!(p.methods[&p.variant], Method::Esph(_));
     let (values, range, what): (Vec<f64>, (f64, f64), &str) = if esph {
         let a = parts.a[..nf].to_vec();
@@ -433,11 +392,7 @@ fn snapshot(
             "|v|/sqrt(2gH)",
         )
     };
-    let slug: String = label
-        .chars()
-        .map(|c| if c.is_ascii_alphanumeric() { c } else { '_' })
-        .collect();
-    let name = format!("snapshot_{slug}_T{front_t:.2}.svg");
+    let name = format!("snapshot_{}_T{front_t:.2}.svg", slug(label));
     let title = format!(
         "{} · H/Δx = {} · T = {front_t:.2} · colour {what}",
         p.variant, p.resolution

@@ -18,8 +18,12 @@
 //!   field of [`crate::surface`], smoothed by mean-curvature flow, contoured by marching
 //!   squares and drawn over the particles.
 //!
+//! - Set-up: [`Column`], [`Tank`], [`FrontParams`] and the checks every free-surface case
+//!   needs ([`check_setup`]).
+//!
 //! Entry points: [`Neighbourhood`], [`percentile`], [`read_reference`], [`snapshot_svg`],
-//! [`interpolate`], [`energies`], [`with_tait`], [`reject_method_eos`], [`SurfaceOptions`].
+//! [`interpolate`], [`energies`], [`with_tait`], [`reject_method_eos`], [`SurfaceOptions`],
+//! [`check_setup`], [`slug`], [`wall_positions`].
 
 use crate::math::Vector;
 use crate::method::{Eos, Method, SoundSpeed};
@@ -29,7 +33,7 @@ use crate::surface::marching_squares::contours;
 use crate::surface::mean_curvature::smooth;
 use crate::surface::{SurfaceKernel, colour_field};
 use serde::Deserialize;
-use std::collections::HashMap;
+use std::collections::{BTreeMap, HashMap};
 use std::fmt::Write as _;
 use std::path::Path;
 
@@ -304,4 +308,125 @@ impl SurfaceOptions {
         );
         crate::surface::export::write_contours_svg(x, &lines, &[], title, 760.0)
     }
+}
+
+/// A water column `width × height` (`[parameters.column]`).
+#[derive(Deserialize, Debug, Clone, Copy)]
+#[serde(deny_unknown_fields)]
+pub struct Column {
+    /// Width `a`.
+    pub width: f64,
+    /// Height `h₀ = n²a`.
+    pub height: f64,
+}
+
+/// The tank `length × height` (`[parameters.tank]`).
+#[derive(Deserialize, Debug, Clone, Copy)]
+#[serde(deny_unknown_fields)]
+pub struct Tank {
+    /// Length along the bed.
+    pub length: f64,
+    /// Wall height.
+    pub height: f64,
+}
+
+/// How fronts and droplets are told apart (`[parameters.front]`).
+#[derive(Deserialize, Debug, Clone, Copy)]
+#[serde(deny_unknown_fields)]
+pub struct FrontParams {
+    /// Fewer fluid neighbours than this within the radius: a droplet, not the front.
+    pub min_neighbours: usize,
+    /// The neighbour radius over `Δx`.
+    pub radius_over_dx: f64,
+}
+
+/// The parameters every free-surface case shares, borrowed for [`check_setup`].
+pub struct Setup<'a> {
+    /// The column.
+    pub column: Column,
+    /// The tank.
+    pub tank: Tank,
+    /// Column height over `Δx`.
+    pub resolution: f64,
+    /// Kernel support over `Δx`.
+    pub support_over_dx: f64,
+    /// Wall particle layers.
+    pub wall_layers: usize,
+    /// `c₀ = mach_factor·sqrt(2gh₀)`.
+    pub mach_factor: f64,
+    /// Gravity.
+    pub g: f64,
+    /// Rest density.
+    pub rho0: f64,
+    /// The chosen method table.
+    pub variant: &'a str,
+    /// The method tables.
+    pub methods: &'a BTreeMap<String, Method>,
+}
+
+/// Checks the shared set-up and `positive` (key, value) pairs of the study's own; errors name
+/// the file, the key and the allowed range.
+pub fn check_setup(case: &Case, s: &Setup<'_>, positive: &[(&str, f64)]) -> Result<(), InputError> {
+    let bad = |key: &str, msg: String| {
+        InputError::key(&case.file, key, format!("case {}: {msg}", case.label))
+    };
+    let shared = [
+        ("parameters.column.width", s.column.width),
+        ("parameters.column.height", s.column.height),
+        ("parameters.resolution", s.resolution),
+        ("parameters.support_over_dx", s.support_over_dx),
+        ("parameters.mach_factor", s.mach_factor),
+        ("parameters.g", s.g),
+        ("parameters.rho0", s.rho0),
+    ];
+    for &(key, v) in shared.iter().chain(positive) {
+        if !(v.is_finite() && v > 0.0) {
+            return Err(bad(key, format!("must be > 0, got {v}")));
+        }
+    }
+    if s.tank.height <= s.column.height {
+        return Err(bad(
+            "parameters.tank.height",
+            format!(
+                "must exceed the column height {}, got {}",
+                s.column.height, s.tank.height
+            ),
+        ));
+    }
+    if !s.methods.contains_key(s.variant) {
+        return Err(bad(
+            "parameters.variant",
+            format!(
+                "`{}` is not a table of [parameters.methods] (has: {:?})",
+                s.variant,
+                s.methods.keys().collect::<Vec<_>>()
+            ),
+        ));
+    }
+    if (s.wall_layers as f64) < s.support_over_dx {
+        return Err(bad(
+            "parameters.wall_layers",
+            format!(
+                "must be ≥ support_over_dx = {} for full wall support",
+                s.support_over_dx
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// A case label as a file-name fragment (`[A-Za-z0-9_]`).
+pub fn slug(label: &str) -> String {
+    label
+        .chars()
+        .map(|c| if c.is_ascii_alphanumeric() { c } else { '_' })
+        .collect()
+}
+
+/// Positions of the wall particles.
+pub fn wall_positions(parts: &Particles<2>) -> Vec<Vector<2>> {
+    (0..parts.n_sources())
+        .filter(|&i| parts.kind(i) == crate::particles::Kind::Wall)
+        .map(|i| parts.x[i])
+        .collect()
 }
