@@ -1,5 +1,6 @@
-//! The `esph` command line: `esph list` and `esph run <id>…|all [--profile quick|full]
-//! [--out DIR] [--jobs N] [--set key.path=value]…`.
+//! The `esph` command line: `esph list`, `esph run <id>…|all [--profile quick|full]
+//! [--out DIR] [--jobs N] [--set key.path=value]…` and `esph bench [--steps N]
+//! [--threads 1,2] [--gain G] [--a-max A] [--dx DX]` (the dam-break throughput benchmark).
 //!
 //! Exit status: 0 when every check of every study passes, 1 when a check fails or a case
 //! errs, 2 for bad usage or bad input (a malformed spec, an unknown key, a bad `--set`). All
@@ -51,6 +52,25 @@ pub enum Command {
         /// `sweep.<group>.<key>=[…]`. Repeatable; applies to every study run.
         #[arg(long = "set", value_name = "KEY=VALUE", value_parser = Override::parse)]
         set: Vec<Override>,
+    },
+    /// Throughput benchmark: the 2D dam-break block of issue 4 (SPH and eSPH, per thread
+    /// count), printed as a markdown table with a per-pass breakdown.
+    Bench {
+        /// Steps per run.
+        #[arg(long, default_value_t = 3000)]
+        steps: u64,
+        /// Thread counts, comma separated.
+        #[arg(long, value_delimiter = ',', default_value = "1,2")]
+        threads: Vec<usize>,
+        /// eSPH gain.
+        #[arg(long, default_value_t = 100.0)]
+        gain: f64,
+        /// eSPH cap on a.
+        #[arg(long, default_value_t = 1.8)]
+        a_max: f64,
+        /// Lattice spacing.
+        #[arg(long, default_value_t = 0.03)]
+        dx: f64,
     },
 }
 
@@ -200,10 +220,32 @@ fn run(ids: &[String], profile: &str, out: &Path, set: &[Override]) -> ExitCode 
     }
 }
 
+fn bench(config: crate::bench::BenchConfig) -> ExitCode {
+    if config.threads.contains(&0) || config.steps == 0 || !(config.dx > 0.0 && config.dx < 0.5) {
+        eprintln!("error: --threads must be ≥ 1, --steps ≥ 1, 0 < --dx < 0.5");
+        return ExitCode::from(2);
+    }
+    println!("{}", crate::bench::run_dam_break_bench(&config));
+    ExitCode::SUCCESS
+}
+
 /// Runs the parsed command line.
 pub fn main_with(cli: Cli) -> ExitCode {
     match cli.command {
         Command::List => list(&project_dir()),
+        Command::Bench {
+            steps,
+            threads,
+            gain,
+            a_max,
+            dx,
+        } => bench(crate::bench::BenchConfig {
+            dx,
+            steps,
+            threads,
+            gain,
+            a_max,
+        }),
         Command::Run {
             studies,
             profile,

@@ -7,7 +7,9 @@
 //!
 //! Entry points: [`registry`], [`find`].
 
+pub mod compressibility;
 pub mod gradient_accuracy;
+pub mod hydrostatic;
 pub mod kernel_normalisation;
 pub mod surface;
 
@@ -18,6 +20,8 @@ pub static REGISTRY: &[&dyn Study] = &[
     &kernel_normalisation::KernelNormalisation,
     &gradient_accuracy::GradientAccuracy,
     &surface::SurfaceStudy,
+    &hydrostatic::Hydrostatic,
+    &compressibility::Compressibility,
 ];
 
 /// Every registered study.

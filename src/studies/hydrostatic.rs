@@ -1,0 +1,318 @@
+//! Study `hydrostatic`: does a fluid column at rest in a walled tank (Adami, Hu & Adams 2012,
+//! JCP 231:7057, Sec. 6) hold the hydrostatic pressure `p = ρg(H − y)` and stay at rest, for
+//! SPH and eSPH?
+//!
+//! A 2D tank `width × height` holds water of depth `H`; walls are `layers` lattice layers with
+//! the Adami 2012 boundary condition (extrapolated pressure with the body-force term, no-slip);
+//! gravity is ramped in over `ramp` (Adami's `g(t) = g·½(sin((−½ + t/τ)π) + 1)`). Density by
+//! summation, linear EOS with `c₀ = (c₀/sqrt(gH))·sqrt(gH)`, momentum-conserving pressure
+//! force, Monaghan artificial viscosity `α`. Probes on the vertical centre line sample `p` by
+//! Shepard interpolation at the end.
+//!
+//! Metrics per case: `p_err_max` and `p_err_rms`, the error of `p/(ρgH)` against `1 − y/H`
+//! at probes deeper than one support radius below the surface; `speed_late`, the largest
+//! fluid speed over the last third of the run divided by `sqrt(gH)`; `bottom_compression`,
+//! the final compression `max(ρ/ρ₀ − 1)` divided by the linear-EOS value `gH/c₀²`; the
+//! a-distribution (`a_mean`, `a_max`, `a_clamped`, time means and maximum); the runner adds
+//! `completed`.
+
+use crate::kernel::KernelKind;
+use crate::method::{
+    Density, Eos, EsphTerms, Method, Pressure, PressureForm, RunConfig, Simulation, SoundSpeed,
+    SphTerms, Viscosity,
+};
+use crate::report::plot::{Axis, Curve, Figure};
+use crate::scene::hydrostatic_tank;
+use crate::smoothing::Stretch;
+use crate::study::{
+    Case, CaseError, CaseOutput, CaseStatus, InputError, Progress, Series, Study, Summary,
+    SummaryInput,
+};
+use serde::Deserialize;
+use std::fmt::Write;
+
+/// The study.
+pub struct Hydrostatic;
+
+#[derive(Deserialize, Debug, Clone)]
+#[serde(deny_unknown_fields)]
+struct Params {
+    method: String,
+    gain: f64,
+    a_max: f64,
+    width: f64,
+    depth: f64,
+    height: f64,
+    g: f64,
+    rho0: f64,
+    dx: f64,
+    h_over_dx: f64,
+    kernel: KernelKind,
+    c0_over_sqrt_gh: f64,
+    alpha: f64,
+    layers: usize,
+    ramp: f64,
+    t_end: f64,
+}
+
+fn params(case: &Case) -> Result<Params, InputError> {
+    let p: Params = case.decode()?;
+    let bad = |key: &str, msg: String| {
+        Err(InputError::key(
+            &case.file,
+            format!("parameters.{key}"),
+            format!("case {}: {msg}", case.label),
+        ))
+    };
+    if p.method != "sph" && p.method != "esph" {
+        return bad("method", format!("`{}`: use `sph` or `esph`", p.method));
+    }
+    if !(p.gain >= 0.0 && p.a_max >= 1.0) {
+        return bad("gain", "gain must be ≥ 0 and a_max ≥ 1".into());
+    }
+    if !(p.dx > 0.0 && p.depth > 4.0 * p.dx && p.width > 4.0 * p.dx && p.height > p.depth) {
+        return bad(
+            "dx",
+            "need dx > 0, depth and width > 4 dx, height > depth".into(),
+        );
+    }
+    if !(1.0..=5.0).contains(&p.h_over_dx) || (p.layers as f64) < p.h_over_dx {
+        return bad(
+            "layers",
+            format!(
+                "h/Δx = {} must be in [1, 5] and covered by the wall layers ({})",
+                p.h_over_dx, p.layers
+            ),
+        );
+    }
+    if p.kernel.build::<2>(1.0).is_err()
+        || matches!(
+            p.kernel,
+            KernelKind::ViscosityLaplacian | KernelKind::MullerViscosity
+        )
+    {
+        return bad(
+            "kernel",
+            format!("`{}` is not a smoothing kernel", p.kernel),
+        );
+    }
+    if !(p.c0_over_sqrt_gh > 1.0 && p.alpha >= 0.0 && p.g > 0.0 && p.rho0 > 0.0) {
+        return bad(
+            "c0_over_sqrt_gh",
+            "need c0/sqrt(gH) > 1, alpha ≥ 0, g, rho0 > 0".into(),
+        );
+    }
+    if !(p.t_end > p.ramp && p.ramp >= 0.0) {
+        return bad("t_end", "t_end must exceed the gravity ramp".into());
+    }
+    Ok(p)
+}
+
+fn method(p: &Params) -> Method {
+    let c0 = p.c0_over_sqrt_gh * (p.g * p.depth).sqrt();
+    let terms = SphTerms {
+        density: Density::Summation { kernel: p.kernel },
+        eos: Eos::Linear {
+            sound: SoundSpeed::Given { c0 },
+            clamp_negative: true,
+        },
+        pressure: Pressure {
+            form: PressureForm::Monaghan1992,
+            kernel: p.kernel,
+        },
+        viscosity: Viscosity::Monaghan1992 {
+            alpha: p.alpha,
+            beta: 0.0,
+        },
+    };
+    if p.method == "sph" {
+        Method::Sph(terms)
+    } else {
+        Method::Esph(EsphTerms::from_sph(
+            terms,
+            Stretch {
+                gain: p.gain,
+                a_max: p.a_max,
+            },
+        ))
+    }
+}
+
+fn run(case: &Case, p: &Params, progress: &Progress) -> Result<CaseOutput, CaseError> {
+    let h = p.h_over_dx * p.dx;
+    let scene = hydrostatic_tank::<2>(p.width, p.depth, p.height, p.dx, h, p.layers, p.rho0, p.g);
+    let config = RunConfig {
+        gravity_ramp: (p.ramp > 0.0).then_some(p.ramp),
+        ..RunConfig::default()
+    };
+    let mut sim = Simulation::new(method(p), scene, config)
+        .map_err(|e| CaseError::new(&case.label, e.to_string()))?;
+    let sqrt_gh = (p.g * p.depth).sqrt();
+    let late = p.t_end * 2.0 / 3.0;
+    let (mut speed_late, mut steps, mut a_sum, mut a_max, mut clamped) =
+        (0.0f64, 0u64, 0.0, 1.0f64, 0.0);
+    let outcome = sim.run(p.t_end, u64::MAX, |_, d| {
+        steps += 1;
+        a_sum += d.a_mean;
+        a_max = a_max.max(d.a_max);
+        clamped += d.a_clamped_fraction;
+        if d.t >= late {
+            speed_late = speed_late.max(d.speed_max);
+        }
+        if steps.is_multiple_of(500) {
+            progress.message(format!("{} t = {:.2}", case.label, d.t));
+        }
+    });
+    let mut out = CaseOutput::default();
+    let particles = sim.particles();
+    let scale = p.rho0 * p.g * p.depth;
+    let mut profile = Series::new(
+        "pressure_profile",
+        &["y/H [1]", "p/(rho g H) [1]", "1 - y/H [1]"],
+    );
+    let (mut err_max, mut err2, mut n) = (0.0f64, 0.0, 0usize);
+    for i in particles.n_sources()..particles.len() {
+        let eta = particles.x[i][1] / p.depth;
+        let (pn, exact) = (particles.p[i] / scale, 1.0 - eta);
+        profile.push(&case.label, vec![eta, pn, exact]);
+        if particles.x[i][1] <= p.depth - h {
+            err_max = err_max.max((pn - exact).abs());
+            err2 += (pn - exact).powi(2);
+            n += 1;
+        }
+    }
+    let c0 = p.c0_over_sqrt_gh * sqrt_gh;
+    let nsteps = steps.max(1) as f64;
+    out.metric("p_err_max", if n > 0 { err_max } else { f64::NAN });
+    out.metric(
+        "p_err_rms",
+        if n > 0 {
+            (err2 / n as f64).sqrt()
+        } else {
+            f64::NAN
+        },
+    );
+    out.metric("speed_late", speed_late / sqrt_gh);
+    out.metric(
+        "bottom_compression",
+        sim.diagnostics().compression_max / (p.g * p.depth / (c0 * c0)),
+    );
+    out.metric("a_mean", a_sum / nsteps);
+    out.metric("a_max", a_max);
+    out.metric("a_clamped", clamped / nsteps);
+    out.metric("steps", steps as f64);
+    out.metric("fluid_particles", particles.n_fluid() as f64);
+    if let crate::diagnostics::Outcome::Unstable { t, step, reason } = outcome {
+        out.status = CaseStatus::Unstable {
+            t,
+            step,
+            reason: reason.to_string(),
+        };
+    }
+    out.series.push(profile);
+    Ok(out)
+}
+
+/// `(y/H, p/(ρgH))` from the reference file (header lines start with `#`).
+fn reference_profile(input: &SummaryInput<'_>) -> Result<Vec<(f64, f64)>, CaseError> {
+    let r = input
+        .spec
+        .references
+        .iter()
+        .find(|r| r.id == "adami2012")
+        .ok_or_else(|| CaseError::new("summary", "reference `adami2012` missing from the spec"))?;
+    let path = input.spec.reference_dir.join(&r.file);
+    let err = |e: String| CaseError::new("summary", format!("{}: {e}", path.display()));
+    let mut reader = csv::ReaderBuilder::new()
+        .comment(Some(b'#'))
+        .from_path(&path)
+        .map_err(|e| err(e.to_string()))?;
+    let mut rows: Vec<(f64, f64)> = Vec::new();
+    let mut depth = 0.0f64;
+    for rec in reader.records() {
+        let rec = rec.map_err(|e| err(e.to_string()))?;
+        let y: f64 = rec[0]
+            .parse()
+            .map_err(|_| err(format!("bad y `{}`", &rec[0])))?;
+        let pn: f64 = rec[2]
+            .parse()
+            .map_err(|_| err(format!("bad p/(ρgH) `{}`", &rec[2])))?;
+        if pn == 0.0 {
+            depth = y;
+        }
+        rows.push((y, pn));
+    }
+    if depth <= 0.0 {
+        return Err(err("no surface row (p = 0)".into()));
+    }
+    Ok(rows.into_iter().map(|(y, pn)| (y / depth, pn)).collect())
+}
+
+impl Study for Hydrostatic {
+    fn id(&self) -> &'static str {
+        "hydrostatic"
+    }
+
+    fn validate(&self, case: &Case) -> Result<(), InputError> {
+        params(case).map(|_| ())
+    }
+
+    fn run_case(&self, case: &Case, progress: &Progress) -> Result<CaseOutput, CaseError> {
+        let p = params(case).map_err(|e| CaseError::new(&case.label, e.to_string()))?;
+        run(case, &p, progress)
+    }
+
+    fn summarise(&self, input: &SummaryInput<'_>) -> Result<Summary, CaseError> {
+        let mut s = Summary::default();
+        let reference = reference_profile(input)?;
+        let mut fig = Figure::new(
+            "profile",
+            "Hydrostatic pressure on the centre line at the end of the run",
+            Axis::linear("p/(ρgH)", "1"),
+            Axis::linear("y/H", "1"),
+        );
+        fig.push(Curve::reference(
+            "ρg(H − y), Adami et al. 2012 set-up",
+            reference.iter().map(|&(eta, pn)| (pn, eta)).collect(),
+        ));
+        let md = &mut s.markdown;
+        let _ = writeln!(
+            md,
+            "| case | p error max | p error rms | max speed (late) / sqrt(gH) | bottom compression / (gH/c₀²) | a mean | a max | at cap | steps | status |\n| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"
+        );
+        for (case, out) in input.cases.iter().zip(input.outputs) {
+            let g = |m: &str| out.get(m).unwrap_or(f64::NAN);
+            let status = match &out.status {
+                CaseStatus::Completed => "completed".to_string(),
+                CaseStatus::Unstable { t, step, reason } => {
+                    format!("unstable at t = {t:.3} (step {step}): {reason}")
+                }
+            };
+            let _ = writeln!(
+                md,
+                "| {} | {:.4} | {:.4} | {:.4} | {:.3} | {:.4} | {:.4} | {:.3} | {} | {status} |",
+                case.label,
+                g("p_err_max"),
+                g("p_err_rms"),
+                g("speed_late"),
+                g("bottom_compression"),
+                g("a_mean"),
+                g("a_max"),
+                g("a_clamped"),
+                g("steps"),
+            );
+            if let Some(series) = out.series.iter().find(|x| x.name == "pressure_profile") {
+                fig.push(Curve::points(
+                    case.label.clone(),
+                    series.rows.iter().map(|(_, v)| (v[1], v[0])).collect(),
+                ));
+            }
+        }
+        let _ = writeln!(
+            md,
+            "\nErrors are in units of ρgH at probes deeper than one support radius (the summation density is incomplete near the free surface). The a-distribution is reported because eSPH stretches kernels along the velocity: at rest a stays ≈ 1 and eSPH should match SPH.\n"
+        );
+        s.figures.push(fig);
+        Ok(s)
+    }
+}
