@@ -25,7 +25,7 @@
 //! - [`diagnostics`]: per-step conserved quantities, density error, a-distribution; run
 //!   outcomes (`unstable { t, step, reason }`).
 //! - [`vtk`]: VTK XML snapshots (`.vtu` frames and a `.pvd` series).
-//! - [`bench`]: the dam-break throughput benchmark of issue 4.
+//! - [`bench`](mod@bench): the dam-break throughput benchmark of issue 4.
 //! - [`surface`]: implicit surface from particles, mean-curvature-flow smoothing, marching
 //!   squares and marching tetrahedra, SVG/PLY export.
 //! - [`study`]: the study runner — TOML specs, profiles, sweeps, `--set` overrides, checks

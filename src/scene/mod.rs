@@ -6,7 +6,7 @@
 //! `layers` lattice layers outside the fluid region, the layout of Adami, Hu & Adams 2012
 //! (at least `h/Δx` layers are needed for full support). The vertical direction is the last
 //! one; gravity points along `−e_{D−1}`. Jitter uses the version-stable
-//! [`SplitMix64`](crate::rng::SplitMix64), so a seed gives the same cloud in every version.
+//! [`SplitMix64`], so a seed gives the same cloud in every version.
 //!
 //! Entry points: [`Scene`], [`lattice`], [`jitter`], [`wall_layers`], [`periodic_box`],
 //! [`hydrostatic_tank`], [`dam_break`], [`couette`].
