@@ -212,6 +212,41 @@ pub fn run_case(method: Method, threads: usize, config: &BenchConfig) -> BenchRo
     })
 }
 
+/// Runs the bench scene (untimed) for `config.steps` steps writing `frames` VTK snapshots
+/// to `<dir>/<method>.pvd`; returns the `.pvd` paths and outcomes.
+pub fn write_dam_break_snapshots(
+    config: &BenchConfig,
+    frames: u64,
+    dir: &std::path::Path,
+) -> std::io::Result<Vec<(std::path::PathBuf, Outcome)>> {
+    let stretch = Stretch {
+        gain: config.gain,
+        a_max: config.a_max,
+    };
+    let mut written = Vec::new();
+    for method in [bench_method(None), bench_method(Some(stretch))] {
+        let mut sim = Simulation::new(method, bench_scene(config.dx), bench_config())
+            .map_err(std::io::Error::other)?;
+        let mut writer = crate::vtk::SnapshotWriter::new(dir, method.name())?;
+        writer.write(0.0, sim.particles())?;
+        let every = (config.steps / frames.max(1)).max(1);
+        let mut error = None;
+        let outcome = sim.run(f64::INFINITY, config.steps, |p, d| {
+            if d.step.is_multiple_of(every)
+                && error.is_none()
+                && let Err(e) = writer.write(d.t, p)
+            {
+                error = Some(e);
+            }
+        });
+        if let Some(e) = error {
+            return Err(e);
+        }
+        written.push((writer.pvd_path(), outcome));
+    }
+    Ok(written)
+}
+
 /// Runs SPH and eSPH at every thread count.
 pub fn run_dam_break_bench(config: &BenchConfig) -> BenchTable {
     let stretch = Stretch {

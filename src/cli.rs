@@ -1,6 +1,7 @@
 //! The `esph` command line: `esph list`, `esph run <id>…|all [--profile quick|full]
 //! [--out DIR] [--jobs N] [--set key.path=value]…` and `esph bench [--steps N]
-//! [--threads 1,2] [--gain G] [--a-max A] [--dx DX]` (the dam-break throughput benchmark).
+//! [--threads 1,2] [--gain G] [--a-max A] [--dx DX] [--snapshots N --out DIR]` (the
+//! dam-break throughput benchmark, optionally writing VTK frames).
 //!
 //! Exit status: 0 when every check of every study passes, 1 when a check fails or a case
 //! errs, 2 for bad usage or bad input (a malformed spec, an unknown key, a bad `--set`). All
@@ -71,6 +72,13 @@ pub enum Command {
         /// Lattice spacing.
         #[arg(long, default_value_t = 0.03)]
         dx: f64,
+        /// After the timed runs, rerun SPH and eSPH untimed writing this many VTK frames
+        /// (`.vtu` + `.pvd`) each.
+        #[arg(long, default_value_t = 0)]
+        snapshots: u64,
+        /// Directory for the snapshots.
+        #[arg(long, default_value = "reports/bench-snapshots")]
+        out: PathBuf,
     },
 }
 
@@ -220,12 +228,25 @@ fn run(ids: &[String], profile: &str, out: &Path, set: &[Override]) -> ExitCode 
     }
 }
 
-fn bench(config: crate::bench::BenchConfig) -> ExitCode {
+fn bench(config: crate::bench::BenchConfig, snapshots: u64, out: &Path) -> ExitCode {
     if config.threads.contains(&0) || config.steps == 0 || !(config.dx > 0.0 && config.dx < 0.5) {
         eprintln!("error: --threads must be ≥ 1, --steps ≥ 1, 0 < --dx < 0.5");
         return ExitCode::from(2);
     }
     println!("{}", crate::bench::run_dam_break_bench(&config));
+    if snapshots > 0 {
+        match crate::bench::write_dam_break_snapshots(&config, snapshots, out) {
+            Ok(written) => {
+                for (pvd, outcome) in written {
+                    println!("snapshots: {} ({outcome:?})", pvd.display());
+                }
+            }
+            Err(e) => {
+                eprintln!("error: writing snapshots to {}: {e}", out.display());
+                return ExitCode::from(1);
+            }
+        }
+    }
     ExitCode::SUCCESS
 }
 
@@ -239,13 +260,19 @@ pub fn main_with(cli: Cli) -> ExitCode {
             gain,
             a_max,
             dx,
-        } => bench(crate::bench::BenchConfig {
-            dx,
-            steps,
-            threads,
-            gain,
-            a_max,
-        }),
+            snapshots,
+            out,
+        } => bench(
+            crate::bench::BenchConfig {
+                dx,
+                steps,
+                threads,
+                gain,
+                a_max,
+            },
+            snapshots,
+            &out,
+        ),
         Command::Run {
             studies,
             profile,
