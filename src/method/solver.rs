@@ -521,8 +521,10 @@ impl<const D: usize, S: SolverShape<D>> Solver<D, S> {
             rho[..nf]
                 .par_chunks_mut(CHUNK)
                 .zip(p[..nf].par_chunks_mut(CHUNK))
+                .zip(self.coef[..nf].par_chunks_mut(CHUNK))
+                .zip(self.vol[..nf].par_chunks_mut(CHUNK))
                 .enumerate()
-                .for_each(|(c, (rho_c, p_c))| {
+                .for_each(|(c, (((rho_c, p_c), coef_c), vol_c))| {
                     let chunk = &lists.chunks[c];
                     for kk in 0..rho_c.len() {
                         let i = c * CHUNK + kk;
@@ -536,16 +538,17 @@ impl<const D: usize, S: SolverShape<D>> Solver<D, S> {
                             rho_c[kk] = sum;
                         }
                         p_c[kk] = eos.pressure(rho_c[kk]);
+                        (coef_c[kk], vol_c[kk]) = coefficients(muller, m[i], rho_c[kk], p_c[kk]);
                     }
                 });
         }
-        self.coefficients(0..nf, muller);
         let t3 = Instant::now();
         self.times.density += t3 - t2;
 
         // 4. Walls (Adami 2012) and probes (Shepard).
         {
-            let Particles { v, rho, p, .. } = &mut self.particles;
+            let Particles { v, rho, p, m, .. } = &mut self.particles;
+            let m = &*m;
             let (rho_f, rho_rest) = rho.split_at_mut(nf);
             let (p_f, p_rest) = p.split_at_mut(nf);
             let (v_f, v_rest) = v.split_at_mut(nf);
@@ -560,8 +563,10 @@ impl<const D: usize, S: SolverShape<D>> Solver<D, S> {
                 .par_chunks_mut(CHUNK)
                 .zip(p_w.par_chunks_mut(CHUNK))
                 .zip(self.wall_v.par_chunks_mut(CHUNK))
+                .zip(self.coef[nf..ns].par_chunks_mut(CHUNK))
+                .zip(self.vol[nf..ns].par_chunks_mut(CHUNK))
                 .enumerate()
-                .for_each(|(c, ((rho_c, p_c), vt_c))| {
+                .for_each(|(c, ((((rho_c, p_c), vt_c), coef_c), vol_c))| {
                     for kk in 0..rho_c.len() {
                         let w = nf + c * CHUNK + kk;
                         let mut sums = WallSums::<D>::default();
@@ -576,6 +581,7 @@ impl<const D: usize, S: SolverShape<D>> Solver<D, S> {
                         p_c[kk] = pw;
                         rho_c[kk] = eos.density(pw);
                         vt_c[kk] = vt;
+                        (coef_c[kk], vol_c[kk]) = coefficients(muller, m[w], rho_c[kk], pw);
                     }
                 });
             rho_probe
@@ -600,7 +606,6 @@ impl<const D: usize, S: SolverShape<D>> Solver<D, S> {
                     *v_c = sv * inv;
                 });
         }
-        self.coefficients(nf..ns, muller);
         let t4 = Instant::now();
         self.times.walls += t4 - t3;
 
@@ -651,27 +656,6 @@ impl<const D: usize, S: SolverShape<D>> Solver<D, S> {
                 });
         }
         self.times.forces += t4.elapsed();
-    }
-
-    /// Per-source pressure coefficient (`p/ρ²`, or `p` for Müller's form) and volume `m/ρ`
-    /// for `range`, so that the force loop divides nothing per pair.
-    fn coefficients(&mut self, range: std::ops::Range<usize>, muller: bool) {
-        let Particles { m, rho, p, .. } = &self.particles;
-        self.coef[range.clone()]
-            .par_chunks_mut(CHUNK)
-            .zip(self.vol[range.clone()].par_chunks_mut(CHUNK))
-            .enumerate()
-            .for_each(|(c, (coef, vol))| {
-                for k in 0..coef.len() {
-                    let i = range.start + c * CHUNK + k;
-                    coef[k] = if muller {
-                        p[i]
-                    } else {
-                        p[i] / (rho[i] * rho[i])
-                    };
-                    vol[k] = m[i] / rho[i];
-                }
-            });
     }
 
     /// Kick by `fraction·Δt`; with `drift`, then move the fluid (and moving walls) by `Δt`.
@@ -837,6 +821,13 @@ impl<const D: usize, S: SolverShape<D>> Solver<D, S> {
         }
         Ok(self.last)
     }
+}
+
+/// Per-source pressure coefficient (`p/ρ²`, or `p` for Müller's form) and volume `m/ρ`, so
+/// that the force loop divides nothing per pair.
+#[inline]
+fn coefficients(muller: bool, m: f64, rho: f64, p: f64) -> (f64, f64) {
+    (if muller { p } else { p / (rho * rho) }, m / rho)
 }
 
 fn permute<T: Copy>(data: &mut [T], order: &[u32], tmp: &mut Vec<T>) {

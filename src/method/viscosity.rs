@@ -85,7 +85,8 @@ pub fn monaghan1992_pi(
     c_mean: f64,
     rho_mean: f64,
 ) -> f64 {
-    // Branch-free: separating pairs get μ = 0, hence Π = 0.
-    let mu = h * v_dot_r.min(0.0) / (r2 + eta2);
-    (-alpha * c_mean * mu + beta * mu * mu) / rho_mean
+    // Branch-free (separating pairs get μ = 0, hence Π = 0) and with one division:
+    // Π = (μ/ρ̄)(β μ − α c̄) with μ/ρ̄ = h v·r / ((|r|² + η²) ρ̄).
+    let mu_over_rho = h * v_dot_r.min(0.0) / ((r2 + eta2) * rho_mean);
+    mu_over_rho * (beta * mu_over_rho * rho_mean - alpha * c_mean)
 }
