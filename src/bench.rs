@@ -2,7 +2,8 @@
 //! 4 wide, `Δx = 0.03` (2 211 fluid particles), support `2Δx`, Tait `c₀ = 62.6 m/s`, fixed
 //! `Δt = 1.8e-4`, 3000 steps, SPH and eSPH, 1 and 2 threads.
 //!
-//! Reported per run: fluid particle-steps per second, pair evaluations per second (one pair =
+//! Reported per run: fluid particle-steps per second of wall time (and per CPU-second: on a
+//! shared machine wall time includes waiting for a core), pair evaluations per second (one pair =
 //! one entry of a fluid particle's neighbour list in one step; the density and force passes
 //! both visit it), mean neighbours per fluid particle, solver heap bytes per particle (all
 //! particles, walls included) and the process's peak resident set per particle (`VmHWM`,
@@ -266,7 +267,7 @@ impl fmt::Display for BenchTable {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         writeln!(
             f,
-            "| method | threads | fluid | steps | wall s | CPU s | fluid particle-steps/s | pairs/s | neighbours | heap B/particle | peak RSS B/particle | a mean | a max | at cap | outcome |"
+            "| method | threads | fluid | steps | wall s | CPU s | fluid particle-steps/s | per CPU-s | pairs/s | neighbours | heap B/particle | peak RSS B/particle | a mean | a max | at cap | outcome |"
         )?;
         writeln!(
             f,
@@ -279,7 +280,7 @@ impl fmt::Display for BenchTable {
             };
             writeln!(
                 f,
-                "| {} | {} | {} | {} | {:.3} | {} | {:.3e} | {:.3e} | {:.1} | {:.0} | {} | {:.3} | {:.3} | {:.3} | {} |",
+                "| {} | {} | {} | {} | {:.3} | {} | {:.3e} | {} | {:.3e} | {:.1} | {:.0} | {} | {:.3} | {:.3} | {:.3} | {} |",
                 r.method,
                 r.threads,
                 r.fluid,
@@ -287,6 +288,10 @@ impl fmt::Display for BenchTable {
                 r.seconds,
                 r.cpu_seconds.map_or("n/a".into(), |c| format!("{c:.2}")),
                 r.particle_steps_per_s,
+                r.cpu_seconds.map_or("n/a".into(), |c| format!(
+                    "{:.3e}",
+                    r.fluid as f64 * r.steps as f64 / c
+                )),
                 r.pairs_per_s,
                 r.mean_neighbours,
                 r.heap_bytes_per_particle,

@@ -5,7 +5,8 @@
 //! writes only its own chunk (gather style), so results do not depend on the thread count:
 //!
 //! 1. **shapes** (eSPH): `a_i`, `H_i` from the current velocity and the step's `Δt`;
-//! 2. **neighbours**: cell grid, CSR lists with `r_ij` stored once and reused by every pass;
+//! 2. **neighbours**: Verlet-skin candidates from the cell grid, refined to exact CSR lists
+//!    with `r_ij` stored once and reused by every pass;
 //! 3. **density**: summation `ρ_i = m_i w(0) + Σ_j m_j w_ij` (or the continuity value), EOS;
 //! 4. **walls**: Adami 2012 extrapolated `p_w`, `ρ_w`, `ṽ_w`; probes by Shepard interpolation;
 //! 5. **forces**: pressure, viscosity, body force (and `dρ/dt` for continuity);
