@@ -132,6 +132,8 @@ pub struct BenchRow {
     pub a_max: f64,
     /// Mean fraction at the cap.
     pub a_clamped: f64,
+    /// Verlet candidate rebuilds (full cell-grid searches).
+    pub rebuilds: u64,
     /// Time per pass.
     pub times: PassTimes,
     /// How the run ended.
@@ -175,11 +177,13 @@ pub fn run_case(method: Method, threads: usize, config: &BenchConfig) -> BenchRo
         let mut sim = Simulation::new(method, scene, bench_config()).expect("bench solver");
         let fluid = sim.particles().n_fluid();
         let particles = sim.particles().n_sources();
-        let (mut pairs, mut a_sum, mut a_max, mut clamped) = (0u64, 0.0, 1.0f64, 0.0);
+        let (mut pairs, mut a_sum, mut a_max, mut clamped, mut rebuilds) =
+            (0u64, 0.0, 1.0f64, 0.0, 0u64);
         let cpu0 = process_cpu_seconds();
         let start = Instant::now();
         let outcome = sim.run(f64::INFINITY, config.steps, |_, d| {
             pairs += d.pairs;
+            rebuilds += d.neighbour_rebuilds;
             a_sum += d.a_mean;
             a_max = a_max.max(d.a_max);
             clamped += d.a_clamped_fraction;
@@ -207,6 +211,7 @@ pub fn run_case(method: Method, threads: usize, config: &BenchConfig) -> BenchRo
             a_mean: a_sum / n,
             a_max,
             a_clamped: clamped / n,
+            rebuilds,
             times: *sim.times(),
             outcome,
         }
@@ -267,12 +272,9 @@ impl fmt::Display for BenchTable {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         writeln!(
             f,
-            "| method | threads | fluid | steps | wall s | CPU s | fluid particle-steps/s | per CPU-s | pairs/s | neighbours | heap B/particle | peak RSS B/particle | a mean | a max | at cap | outcome |"
+            "| method | threads | fluid | steps | wall s | CPU s | fluid particle-steps/s | per CPU-s | pairs/s | neighbours | heap B/particle | peak RSS B/particle | a mean | a max | at cap | rebuilds | outcome |"
         )?;
-        writeln!(
-            f,
-            "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
-        )?;
+        writeln!(f, "{}|", "|---".repeat(17))?;
         for r in &self.rows {
             let outcome = match &r.outcome {
                 Outcome::Completed { .. } => "completed".to_string(),
@@ -280,7 +282,7 @@ impl fmt::Display for BenchTable {
             };
             writeln!(
                 f,
-                "| {} | {} | {} | {} | {:.3} | {} | {:.3e} | {} | {:.3e} | {:.1} | {:.0} | {} | {:.3} | {:.3} | {:.3} | {} |",
+                "| {} | {} | {} | {} | {:.3} | {} | {:.3e} | {} | {:.3e} | {:.1} | {:.0} | {} | {:.3} | {:.3} | {:.3} | {} | {} |",
                 r.method,
                 r.threads,
                 r.fluid,
@@ -300,6 +302,7 @@ impl fmt::Display for BenchTable {
                 r.a_mean,
                 r.a_max,
                 r.a_clamped,
+                r.rebuilds,
                 outcome
             )?;
         }

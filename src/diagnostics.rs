@@ -50,6 +50,8 @@ pub struct StepDiagnostics {
     pub a_clamped_fraction: f64,
     /// Neighbour pairs of fluid particles evaluated in this step (each list entry once).
     pub pairs: u64,
+    /// Verlet candidate rebuilds (cell-grid searches) in this step.
+    pub neighbour_rebuilds: u64,
 }
 
 /// Why a run was stopped.

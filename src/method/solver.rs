@@ -175,6 +175,8 @@ pub struct Solver<const D: usize, S: SolverShape<D>> {
     speed_max: f64,
     acc_max: f64,
     have_acc: bool,
+    /// Candidate-list rebuilds in the current step.
+    rebuilds: u64,
     times: PassTimes,
     last: StepDiagnostics,
     pairs: u64,
@@ -276,6 +278,7 @@ impl<const D: usize, S: SolverShape<D>> Solver<D, S> {
                 .fold(0.0, f64::max),
             acc_max: scene.gravity.norm(),
             have_acc: false,
+            rebuilds: 0,
             times: PassTimes::default(),
             last: StepDiagnostics::default(),
             pairs: 0,
@@ -476,7 +479,8 @@ impl<const D: usize, S: SolverShape<D>> Solver<D, S> {
             n_sources: ns,
             n_full: nf,
         };
-        self.search
+        let rebuilt = self
+            .search
             .update(
                 &self.particles.x,
                 &self.shapes,
@@ -486,6 +490,7 @@ impl<const D: usize, S: SolverShape<D>> Solver<D, S> {
                 &mut self.lists,
             )
             .map_err(|e| Instability::Neighbour(e.to_string()))?;
+        self.rebuilds += rebuilt as u64;
         let t2 = Instant::now();
         self.times.neighbours += t2 - t1;
 
@@ -801,6 +806,7 @@ impl<const D: usize, S: SolverShape<D>> Solver<D, S> {
             a_max: t.a_max.max(1.0),
             a_clamped_fraction: t.clamped as f64 / nff,
             pairs: std::mem::take(&mut self.pairs),
+            neighbour_rebuilds: std::mem::take(&mut self.rebuilds),
         };
         self.speed_max = t.speed_max;
         self.acc_max = t.acc_max;
