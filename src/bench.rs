@@ -43,6 +43,9 @@ pub struct BenchConfig {
     pub gain: f64,
     /// eSPH cap (1.8).
     pub a_max: f64,
+    /// Runs per (method, threads); the fastest is reported (on a shared machine the others
+    /// mostly measure the neighbours' load). Default 1.
+    pub repeat: usize,
 }
 
 impl Default for BenchConfig {
@@ -53,6 +56,7 @@ impl Default for BenchConfig {
             threads: vec![1, 2],
             gain: 100.0,
             a_max: 1.8,
+            repeat: 1,
         }
     }
 }
@@ -253,7 +257,7 @@ pub fn write_dam_break_snapshots(
     Ok(written)
 }
 
-/// Runs SPH and eSPH at every thread count.
+/// Runs SPH and eSPH at every thread count (the fastest of `repeat` runs each).
 pub fn run_dam_break_bench(config: &BenchConfig) -> BenchTable {
     let stretch = Stretch {
         gain: config.gain,
@@ -262,7 +266,11 @@ pub fn run_dam_break_bench(config: &BenchConfig) -> BenchTable {
     let mut rows = Vec::new();
     for method in [bench_method(None), bench_method(Some(stretch))] {
         for &threads in &config.threads {
-            rows.push(run_case(method, threads, config));
+            let best = (0..config.repeat.max(1))
+                .map(|_| run_case(method, threads, config))
+                .min_by(|a, b| a.seconds.total_cmp(&b.seconds))
+                .expect("at least one run");
+            rows.push(best);
         }
     }
     BenchTable { rows }

@@ -1,6 +1,6 @@
 //! The `esph` command line: `esph list`, `esph run <id>…|all [--profile quick|full]
 //! [--out DIR] [--jobs N] [--set key.path=value]…` and `esph bench [--steps N]
-//! [--threads 1,2] [--gain G] [--a-max A] [--dx DX] [--snapshots N --out DIR]` (the
+//! [--threads 1,2] [--gain G] [--a-max A] [--dx DX] [--repeat N] [--snapshots N --out DIR]` (the
 //! dam-break throughput benchmark, optionally writing VTK frames).
 //!
 //! Exit status: 0 when every check of every study passes, 1 when a check fails or a case
@@ -72,6 +72,9 @@ pub enum Command {
         /// Lattice spacing.
         #[arg(long, default_value_t = 0.03)]
         dx: f64,
+        /// Runs per (method, threads); the fastest is reported.
+        #[arg(long, default_value_t = 1)]
+        repeat: usize,
         /// After the timed runs, rerun SPH and eSPH untimed writing this many VTK frames
         /// (`.vtu` + `.pvd`) each.
         #[arg(long, default_value_t = 0)]
@@ -260,6 +263,7 @@ pub fn main_with(cli: Cli) -> ExitCode {
             gain,
             a_max,
             dx,
+            repeat,
             snapshots,
             out,
         } => bench(
@@ -269,6 +273,7 @@ pub fn main_with(cli: Cli) -> ExitCode {
                 threads,
                 gain,
                 a_max,
+                repeat,
             },
             snapshots,
             &out,
