@@ -1,5 +1,6 @@
 //! Criterion benchmarks of the engine: neighbour search on a moving dam-break state at two
-//! resolutions, and one full solver step (SPH and eSPH) on the issue-4 dam-break block.
+//! resolutions, and one full solver step (SPH and eSPH, gain 100) on the issue-4 dam-break
+//! block after 1000 steps, each on one thread.
 //! `cargo bench --bench step`.
 
 use criterion::{Criterion, criterion_group, criterion_main};
@@ -9,6 +10,14 @@ use esph::neighbour::{CellGrid, NeighbourLists, Prune, Roles};
 use esph::smoothing::{Isotropic, Stretch};
 use std::hint::black_box;
 use std::time::Duration;
+
+/// A one-thread pool: work runs on the calling worker, as in `esph bench --threads 1`.
+fn one_thread() -> rayon::ThreadPool {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap()
+}
 
 /// A dam-break state after `steps` steps (the column has started to collapse).
 fn settled(dx: f64, steps: u64, esph: Option<Stretch>) -> Simulation<2> {
@@ -29,20 +38,23 @@ fn neighbour_search(c: &mut Criterion) {
         };
         let mut grid = CellGrid::new(bench_scene(dx).domain);
         let mut lists = NeighbourLists::default();
+        let pool = one_thread();
         c.bench_function(
-            &format!("neighbour_search/dam_break/n_fluid={}", p.n_fluid()),
+            &format!("neighbour_search/dam_break/n_fluid={}/1thread", p.n_fluid()),
             |b| {
-                b.iter(|| {
-                    grid.search(
-                        black_box(&p.x),
-                        &shapes,
-                        2.0 * dx,
-                        roles,
-                        Prune::Ball,
-                        &mut lists,
-                    )
-                    .unwrap();
-                    black_box(lists.len())
+                pool.install(|| {
+                    b.iter(|| {
+                        grid.search(
+                            black_box(&p.x),
+                            &shapes,
+                            2.0 * dx,
+                            roles,
+                            Prune::Ball,
+                            &mut lists,
+                        )
+                        .unwrap();
+                        black_box(lists.len())
+                    })
                 })
             },
         );
@@ -55,9 +67,10 @@ fn full_step(c: &mut Criterion) {
         a_max: 1.8,
     };
     for (name, esph) in [("sph", None), ("esph", Some(stretch))] {
-        let mut sim = settled(0.03, 1000, esph);
-        c.bench_function(&format!("step/dam_break_dx0.03/{name}"), |b| {
-            b.iter(|| black_box(sim.step().is_ok()))
+        let pool = one_thread();
+        let mut sim = pool.install(|| settled(0.03, 1000, esph));
+        c.bench_function(&format!("step/dam_break_dx0.03/{name}/1thread"), |b| {
+            pool.install(|| b.iter(|| black_box(sim.step().is_ok())))
         });
     }
 }
