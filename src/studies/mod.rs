@@ -7,7 +7,10 @@
 //!
 //! Entry points: [`registry`], [`find`].
 
+pub mod colliding_columns;
 pub mod compressibility;
+pub mod dam_break;
+mod free_surface;
 pub mod gradient_accuracy;
 pub mod hydrostatic;
 pub mod kernel_normalisation;
@@ -20,6 +23,8 @@ pub static REGISTRY: &[&dyn Study] = &[
     &kernel_normalisation::KernelNormalisation,
     &gradient_accuracy::GradientAccuracy,
     &surface::SurfaceStudy,
+    &dam_break::DamBreak,
+    &colliding_columns::CollidingColumns,
     &hydrostatic::Hydrostatic,
     &compressibility::Compressibility,
 ];
