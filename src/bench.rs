@@ -2,7 +2,8 @@
 //! 4 wide, `Δx = 0.03` (2 211 fluid particles), support `2Δx`, Tait `c₀ = 62.6 m/s`, fixed
 //! `Δt = 1.8e-4`, 3000 steps, SPH and eSPH, 1 and 2 threads.
 //!
-//! Reported per run: fluid particle-steps per second, pair evaluations per second (one pair =
+//! Reported per run: fluid particle-steps per second of wall time (and per CPU-second: on a
+//! shared machine wall time includes waiting for a core), pair evaluations per second (one pair =
 //! one entry of a fluid particle's neighbour list in one step; the density and force passes
 //! both visit it), mean neighbours per fluid particle, solver heap bytes per particle (all
 //! particles, walls included) and the process's peak resident set per particle (`VmHWM`,
@@ -42,6 +43,9 @@ pub struct BenchConfig {
     pub gain: f64,
     /// eSPH cap (1.8).
     pub a_max: f64,
+    /// Runs per (method, threads); the fastest is reported (on a shared machine the others
+    /// mostly measure the neighbours' load). Default 1.
+    pub repeat: usize,
 }
 
 impl Default for BenchConfig {
@@ -52,6 +56,7 @@ impl Default for BenchConfig {
             threads: vec![1, 2],
             gain: 100.0,
             a_max: 1.8,
+            repeat: 1,
         }
     }
 }
@@ -131,6 +136,8 @@ pub struct BenchRow {
     pub a_max: f64,
     /// Mean fraction at the cap.
     pub a_clamped: f64,
+    /// Verlet candidate rebuilds (full cell-grid searches).
+    pub rebuilds: u64,
     /// Time per pass.
     pub times: PassTimes,
     /// How the run ended.
@@ -174,11 +181,13 @@ pub fn run_case(method: Method, threads: usize, config: &BenchConfig) -> BenchRo
         let mut sim = Simulation::new(method, scene, bench_config()).expect("bench solver");
         let fluid = sim.particles().n_fluid();
         let particles = sim.particles().n_sources();
-        let (mut pairs, mut a_sum, mut a_max, mut clamped) = (0u64, 0.0, 1.0f64, 0.0);
+        let (mut pairs, mut a_sum, mut a_max, mut clamped, mut rebuilds) =
+            (0u64, 0.0, 1.0f64, 0.0, 0u64);
         let cpu0 = process_cpu_seconds();
         let start = Instant::now();
         let outcome = sim.run(f64::INFINITY, config.steps, |_, d| {
             pairs += d.pairs;
+            rebuilds += d.neighbour_rebuilds;
             a_sum += d.a_mean;
             a_max = a_max.max(d.a_max);
             clamped += d.a_clamped_fraction;
@@ -206,13 +215,49 @@ pub fn run_case(method: Method, threads: usize, config: &BenchConfig) -> BenchRo
             a_mean: a_sum / n,
             a_max,
             a_clamped: clamped / n,
+            rebuilds,
             times: *sim.times(),
             outcome,
         }
     })
 }
 
-/// Runs SPH and eSPH at every thread count.
+/// Runs the bench scene (untimed) for `config.steps` steps writing `frames` VTK snapshots
+/// to `<dir>/<method>.pvd`; returns the `.pvd` paths and outcomes.
+pub fn write_dam_break_snapshots(
+    config: &BenchConfig,
+    frames: u64,
+    dir: &std::path::Path,
+) -> std::io::Result<Vec<(std::path::PathBuf, Outcome)>> {
+    let stretch = Stretch {
+        gain: config.gain,
+        a_max: config.a_max,
+    };
+    let mut written = Vec::new();
+    for method in [bench_method(None), bench_method(Some(stretch))] {
+        let mut sim = Simulation::new(method, bench_scene(config.dx), bench_config())
+            .map_err(std::io::Error::other)?;
+        let mut writer = crate::vtk::SnapshotWriter::new(dir, method.name())?;
+        writer.write(0.0, sim.particles())?;
+        let every = (config.steps / frames.max(1)).max(1);
+        let mut error = None;
+        let outcome = sim.run(f64::INFINITY, config.steps, |p, d| {
+            if d.step.is_multiple_of(every)
+                && error.is_none()
+                && let Err(e) = writer.write(d.t, p)
+            {
+                error = Some(e);
+            }
+        });
+        if let Some(e) = error {
+            return Err(e);
+        }
+        written.push((writer.pvd_path(), outcome));
+    }
+    Ok(written)
+}
+
+/// Runs SPH and eSPH at every thread count (the fastest of `repeat` runs each).
 pub fn run_dam_break_bench(config: &BenchConfig) -> BenchTable {
     let stretch = Stretch {
         gain: config.gain,
@@ -221,7 +266,11 @@ pub fn run_dam_break_bench(config: &BenchConfig) -> BenchTable {
     let mut rows = Vec::new();
     for method in [bench_method(None), bench_method(Some(stretch))] {
         for &threads in &config.threads {
-            rows.push(run_case(method, threads, config));
+            let best = (0..config.repeat.max(1))
+                .map(|_| run_case(method, threads, config))
+                .min_by(|a, b| a.seconds.total_cmp(&b.seconds))
+                .expect("at least one run");
+            rows.push(best);
         }
     }
     BenchTable { rows }
@@ -231,12 +280,9 @@ impl fmt::Display for BenchTable {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         writeln!(
             f,
-            "| method | threads | fluid | steps | wall s | CPU s | fluid particle-steps/s | pairs/s | neighbours | heap B/particle | peak RSS B/particle | a mean | a max | at cap | outcome |"
+            "| method | threads | fluid | steps | wall s | CPU s | fluid particle-steps/s | per CPU-s | pairs/s | neighbours | heap B/particle | peak RSS B/particle | a mean | a max | at cap | rebuilds | outcome |"
         )?;
-        writeln!(
-            f,
-            "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
-        )?;
+        writeln!(f, "{}|", "|---".repeat(17))?;
         for r in &self.rows {
             let outcome = match &r.outcome {
                 Outcome::Completed { .. } => "completed".to_string(),
@@ -244,7 +290,7 @@ impl fmt::Display for BenchTable {
             };
             writeln!(
                 f,
-                "| {} | {} | {} | {} | {:.3} | {} | {:.3e} | {:.3e} | {:.1} | {:.0} | {} | {:.3} | {:.3} | {:.3} | {} |",
+                "| {} | {} | {} | {} | {:.3} | {} | {:.3e} | {} | {:.3e} | {:.1} | {:.0} | {} | {:.3} | {:.3} | {:.3} | {} | {} |",
                 r.method,
                 r.threads,
                 r.fluid,
@@ -252,6 +298,10 @@ impl fmt::Display for BenchTable {
                 r.seconds,
                 r.cpu_seconds.map_or("n/a".into(), |c| format!("{c:.2}")),
                 r.particle_steps_per_s,
+                r.cpu_seconds.map_or("n/a".into(), |c| format!(
+                    "{:.3e}",
+                    r.fluid as f64 * r.steps as f64 / c
+                )),
                 r.pairs_per_s,
                 r.mean_neighbours,
                 r.heap_bytes_per_particle,
@@ -260,6 +310,7 @@ impl fmt::Display for BenchTable {
                 r.a_mean,
                 r.a_max,
                 r.a_clamped,
+                r.rebuilds,
                 outcome
             )?;
         }

@@ -8,9 +8,11 @@
 //! Entry points: [`registry`], [`find`].
 
 pub mod colliding_columns;
+pub mod compressibility;
 pub mod dam_break;
 mod free_surface;
 pub mod gradient_accuracy;
+pub mod hydrostatic;
 pub mod kernel_normalisation;
 pub mod surface;
 
@@ -23,6 +25,8 @@ pub static REGISTRY: &[&dyn Study] = &[
     &surface::SurfaceStudy,
     &dam_break::DamBreak,
     &colliding_columns::CollidingColumns,
+    &hydrostatic::Hydrostatic,
+    &compressibility::Compressibility,
 ];
 
 /// Every registered study.
