@@ -216,7 +216,10 @@ fn sph_equals_esph_with_gain_zero_bit_for_bit() {
         ),
         (
             SphTerms {
-                viscosity: Viscosity::Morris1997 { nu: 1e-3 },
+                viscosity: Viscosity::Morris1997 {
+                    nu: 1e-3,
+                    eta: MORRIS_ETA,
+                },
                 density: Density::Continuity {
                     kernel: KernelKind::CubicSpline,
                 },
@@ -356,7 +359,10 @@ fn couette_flow_reaches_the_linear_profile() {
         density: Density::Summation {
             kernel: KernelKind::WendlandC2,
         },
-        viscosity: Viscosity::Morris1997 { nu },
+        viscosity: Viscosity::Morris1997 {
+            nu,
+            eta: MORRIS_ETA,
+        },
     };
     let mut sim = Simulation::new(Method::Sph(terms), s, RunConfig::default()).unwrap();
     let out = sim.run(6.0, 1_000_000, |_, _| {});

@@ -8,7 +8,7 @@
 //! | `density` | [`Density::Summation`] (any kernel), [`Density::Continuity`] | summation, poly6 |
 //! | `eos` | [`Eos::Linear`] (Müller 2003), [`Eos::Tait`] (Becker & Teschner 2007) | Tait, c₀ = 62.6 |
 //! | `pressure` | [`PressureForm::Muller2003`], [`PressureForm::Monaghan1992`] (`p/ρ²`) | Müller, spiky |
-//! | `viscosity` | [`Viscosity::Muller2003`], [`Viscosity::Morris1997`], [`Viscosity::Monaghan1992`] | none |
+//! | `viscosity` | [`Viscosity::Muller2003`], [`Viscosity::Morris1997`] (`eta`: η/h, default 0.1), [`Viscosity::Monaghan1992`] | none |
 //! | eSPH only | `gain`, `a_max`, `pair_rule`, `viscosity_mode` | 1, 1.8, average, metric |
 //!
 //! ```toml
@@ -40,7 +40,7 @@ pub use eos::{Eos, EquationOfState, SoundSpeed};
 pub use integrator::{Integrator, StepControl};
 pub use shape::SolverShape;
 pub use solver::{PassTimes, Simulation, Solver, SolverError};
-pub use viscosity::{Viscosity, ViscosityMode};
+pub use viscosity::{MORRIS_ETA, Viscosity, ViscosityMode};
 
 use crate::kernel::KernelKind;
 use crate::smoothing::{PairRule, Stretch};

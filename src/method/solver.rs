@@ -938,7 +938,7 @@ impl<const D: usize, S: SolverShape<D>, KD: Kernel<D>, KP: Kernel<D>>
                     // μ/ρ_i · m_j/ρ_j with μ = ρ₀ν: symmetric in i, j (momentum conserving).
                     a_v += (v_j - v_i) * (self.rho0_visc * nu * self.vol[j] / rho_i * l);
                 }
-                Viscosity::Morris1997 { nu } => {
+                Viscosity::Morris1997 { nu, eta } => {
                     let g = self.mean_gradient(&pk, r);
                     let f = viscosity::morris1997_factor(
                         nu,
@@ -946,7 +946,7 @@ impl<const D: usize, S: SolverShape<D>, KD: Kernel<D>, KP: Kernel<D>>
                         rho_j,
                         r.dot(&g),
                         r.norm_squared(),
-                        self.eta2,
+                        eta * eta * self.h * self.h,
                     );
                     a_v += (v_i - v_j) * (m_j * f);
                 }

@@ -5,7 +5,11 @@
 //!   Laplacian kernel `L` of [`ViscosityLaplacian`](crate::kernel::ViscosityLaplacian)):
 //!   `a_i += (μ/ρ_i) Σ_j (m_j/ρ_j) (v_j − v_i) L(r_ij)`, `μ = ρ₀ν` (pairwise symmetric).
 //! - [`Viscosity::Morris1997`] (Morris, Fox & Zhu 1997, JCP 136:214, eq. 8):
-//!   `a_i += Σ_j m_j (μ_i + μ_j)/(ρ_i ρ_j) · (r·ḡ)/(|r|² + η²) · v_ij`, `μ = ρν`, `η = 0.1h`.
+//!   `a_i += Σ_j m_j (μ_i + μ_j)/(ρ_i ρ_j) · (r·ḡ)/(|r|² + η²) · v_ij`, `μ = ρν`,
+//!   `η = eta·h`. Morris takes `η = 0.1` *smoothing lengths*; with the workbench's support
+//!   radius `h` (about three smoothing lengths for the kernels used at `h = 3Δx`) that is
+//!   `eta ≈ 0.033`. The default `eta = 0.1` (of the support radius) regularises ~9× more
+//!   and lowers the discrete Laplacian on a lattice by ~5 % at `h = 3Δx`.
 //! - [`Viscosity::Monaghan1992`] (artificial viscosity, Monaghan 1992 ARA&A 30:543):
 //!   for `v_ij·r < 0`, `μ_ij = h v_ij·r/(|r|² + η²)`, `Π_ij = (−α c̄ μ_ij + β μ_ij²)/ρ̄`,
 //!   `a_i −= Σ_j m_j Π_ij ḡ`. Here `h` is the *support radius* (the workbench convention),
@@ -15,6 +19,13 @@
 //! distance `q` (Morris: the shaped gradient), `isotropic` uses the round kernel as a control.
 
 use serde::{Deserialize, Serialize};
+
+/// Default Morris 1997 regularisation `η/h` (fraction of the support radius).
+pub const MORRIS_ETA: f64 = 0.1;
+
+fn morris_eta() -> f64 {
+    MORRIS_ETA
+}
 
 /// A viscous term, as named in study files.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -32,6 +43,9 @@ pub enum Viscosity {
     Morris1997 {
         /// Kinematic viscosity `ν` (m²/s).
         nu: f64,
+        /// Regularisation `η` as a fraction of the support radius `h` (default 0.1).
+        #[serde(default = "morris_eta")]
+        eta: f64,
     },
     /// Monaghan 1992 artificial viscosity.
     Monaghan1992 {
@@ -48,7 +62,7 @@ impl Viscosity {
     /// limit is covered by the CFL condition).
     pub fn nu(&self) -> f64 {
         match *self {
-            Viscosity::Muller2003 { nu } | Viscosity::Morris1997 { nu } => nu,
+            Viscosity::Muller2003 { nu } | Viscosity::Morris1997 { nu, .. } => nu,
             _ => 0.0,
         }
     }
