@@ -9,7 +9,10 @@
 
 pub mod gradient_accuracy;
 pub mod kernel_normalisation;
+pub mod poiseuille;
 pub mod surface;
+pub mod taylor_green;
+pub mod viscous;
 
 use crate::study::Study;
 
@@ -18,6 +21,8 @@ pub static REGISTRY: &[&dyn Study] = &[
     &kernel_normalisation::KernelNormalisation,
     &gradient_accuracy::GradientAccuracy,
     &surface::SurfaceStudy,
+    &poiseuille::Poiseuille,
+    &taylor_green::TaylorGreenStudy,
 ];
 
 /// Every registered study.

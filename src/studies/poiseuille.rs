@@ -1,0 +1,591 @@
+//! Study `poiseuille`: start-up plane Poiseuille flow between no-slip walls, SPH and eSPH
+//! against the series solution.
+//!
+//! Fluid at rest between plates `y = 0` and `y = L`, periodic along x, driven from `t = 0` by
+//! a uniform body force `F` (Morris, Fox & Zhu 1997, JCP 136:214, §4.1). Walls are lattice
+//! layers with the extrapolated no-slip velocity and pressure of Adami, Hu & Adams 2012 (JCP
+//! 231:7057). Units: `L = ν = ρ₀ = 1`, so `U₀ = FL²/(8ν) = Re`, `F = 8Re` and `τ = νt/L² = t`.
+//! Sound speed from Morris 1997 §2.3, `c₀² = max(U₀², νU₀/L, FL)/δ` with density variation
+//! `δ`. The exact profile is [`startup_velocity`] (series, Morris 1997 eq. 22).
+//!
+//! Per sampled time (`tau<τ>`, and `steady` at `tau_steady`) and case: `linf.*` and `l2.*` of
+//! `(u − u_exact)/U₀` over the fluid particles (exact evaluated at the time actually reached),
+//! `wall_slip.*` (the row-mean profile extrapolated quadratically to each wall, minus the same
+//! extrapolation of the exact profile, mean of both walls). Cost: `particle_steps`,
+//! `pair_evaluations`, `steps`; eSPH shape distribution `a_mean`, `a_max`,
+//! `a_clamped_fraction` (time averages over steps). `lattice_factor`: the a-priori factor of
+//! the viscous operator on the initial lattice ([`viscous::lattice_factor`]), `steady_bound` =
+//! `|1/Λ − 1| + c_wall·Δx/L`, `steady_linf_margin = linf.steady − steady_bound`. For eSPH,
+//! `metric_prediction_linf`: the distance of the steady profile from the method note's
+//! prediction for the `metric` mode, `d/dy(ν b²(y) du/dy) = −F` with the measured row-mean
+//! `b = 1/a` (for `isotropic`, `b = 1`).
+//!
+//! The summary fits observed orders in `Δx` (`crate::study::fit::linear_fit` of log L∞ against
+//! log Δx) per method and Re, and draws profiles, error against `Δx` and error against cost.
+//!
+//! Entry point: [`Poiseuille`].
+
+use super::viscous::{self, Numerics, RunLog, Variant};
+use crate::analytic::poiseuille::startup_velocity;
+use crate::math::Vector;
+use crate::method::{RunConfig, Simulation};
+use crate::report::fmt_sig;
+use crate::report::plot::{Axis, Curve, Figure};
+use crate::scene;
+use crate::smoothing::stretch::short_axis;
+use crate::study::fit::linear_fit;
+use crate::study::{
+    Case, CaseError, CaseOutput, CaseStatus, InputError, Metric, Progress, Series, Study, Summary,
+    SummaryInput,
+};
+use serde::Deserialize;
+use std::fmt::Write;
+
+/// The study.
+pub struct Poiseuille;
+
+#[derive(Deserialize, Debug, Clone)]
+#[serde(deny_unknown_fields)]
+struct Params {
+    method: Variant,
+    re: f64,
+    n: usize,
+    gain: f64,
+    k_centre: f64,
+    numerics: Numerics,
+    length_cells: usize,
+    delta: f64,
+    taus: Vec<f64>,
+    tau_steady: f64,
+    wall_coefficient: f64,
+    max_steps: u64,
+    confidence: f64,
+}
+
+fn params(case: &Case) -> Result<Params, InputError> {
+    let p: Params = case.decode()?;
+    let bad = |key: &str, msg: String| {
+        Err(InputError::key(
+            &case.file,
+            format!("parameters.{key}"),
+            format!("case {}: {msg}", case.label),
+        ))
+    };
+    if let Err((k, m)) = p.numerics.check() {
+        return bad(&format!("numerics.{k}"), m);
+    }
+    if !(p.re > 0.0 && p.re <= 100.0) {
+        return bad("re", format!("{} is outside (0, 100]", p.re));
+    }
+    if !(6..=200).contains(&p.n) {
+        return bad("n", format!("{} is outside 6..=200", p.n));
+    }
+    if !(p.gain >= 0.0 && p.k_centre >= 0.0) {
+        return bad("gain", "gain and k_centre must be ≥ 0".into());
+    }
+    if p.k_centre > 0.0 && p.gain != 1.0 {
+        return bad(
+            "k_centre",
+            "k_centre > 0 derives the gain; leave gain at 1".into(),
+        );
+    }
+    let reach = p.numerics.a_max * p.numerics.h_over_dx;
+    if (p.length_cells as f64) < 2.0 * 1.25 * reach {
+        return bad(
+            "length_cells",
+            format!(
+                "{} is shorter than the periodic minimum 2.5 a_max h/Δx = {:.1}",
+                p.length_cells,
+                2.5 * reach
+            ),
+        );
+    }
+    if !(p.delta > 0.0 && p.delta <= 0.1) {
+        return bad("delta", format!("{} is outside (0, 0.1]", p.delta));
+    }
+    if p.taus.iter().any(|t| !(*t > 0.0 && *t < p.tau_steady)) || p.taus.is_empty() {
+        return bad("taus", "each τ must lie in (0, tau_steady)".into());
+    }
+    if !(p.wall_coefficient >= 0.0 && p.confidence > 0.5 && p.confidence < 1.0) {
+        return bad(
+            "wall_coefficient",
+            "wall_coefficient ≥ 0, confidence in (0.5, 1)".into(),
+        );
+    }
+    match case.group.as_str() {
+        "sph" | "esph_literal" | "esph_bite" => Ok(p),
+        g => Err(InputError::key(
+            &case.file,
+            format!("sweep.{g}"),
+            "unknown sweep group; this study has sph, esph_literal, esph_bite",
+        )),
+    }
+}
+
+/// The method key of a case in tables and figures.
+fn method_key(group: &str, p: &Params) -> String {
+    match group {
+        "esph_literal" => format!("{}_gain{}", p.method.name(), p.gain),
+        "esph_bite" => format!("{}_k{}", p.method.name(), p.k_centre),
+        _ => p.method.name().to_string(),
+    }
+}
+
+fn tau_key(tau: f64) -> String {
+    format!("tau{tau}")
+}
+
+/// Row means of `(u/U₀, a)` by lattice row (`n` rows).
+fn rows(x: &[Vector<2>], v: &[Vector<2>], a: &[f64], n: usize, u0: f64) -> Vec<(f64, f64)> {
+    let mut sum = vec![(0.0, 0.0, 0usize); n];
+    for i in 0..x.len() {
+        let k = ((x[i][1] * n as f64).floor().max(0.0) as usize).min(n - 1);
+        sum[k].0 += v[i][0] / u0;
+        sum[k].1 += a[i];
+        sum[k].2 += 1;
+    }
+    sum.iter()
+        .map(|s| {
+            let c = s.2.max(1) as f64;
+            (s.0 / c, s.1 / c)
+        })
+        .collect()
+}
+
+/// Quadratic extrapolation to the wall from rows at ½, 3⁄2, 5⁄2 spacings.
+fn to_wall(u: [f64; 3]) -> f64 {
+    (15.0 * u[0] - 10.0 * u[1] + 3.0 * u[2]) / 8.0
+}
+
+/// The steady `metric`-mode profile of `d/dη(b² du/dη) = −8` (normalised; `u(0) = u(1) = 0`)
+/// with the row-mean `b² = 1/a²`, by midpoint quadrature of `du/dη = (C − 8η)/b²`.
+fn metric_prediction(a_rows: &[f64]) -> Vec<f64> {
+    let n = a_rows.len();
+    let d = 1.0 / n as f64;
+    let inv_b2: Vec<f64> = a_rows.iter().map(|a| a * a).collect();
+    // u(η) = ∫₀^η (C − 8s) a²(s) ds with u(1) = 0 fixes C.
+    let (mut s1, mut s0) = (0.0, 0.0);
+    for (k, w) in inv_b2.iter().enumerate() {
+        let s = (k as f64 + 0.5) * d;
+        s0 += w * d;
+        s1 += 8.0 * s * w * d;
+    }
+    let c = s1 / s0;
+    let mut u = Vec::with_capacity(n);
+    let mut acc = 0.0;
+    for (k, w) in inv_b2.iter().enumerate() {
+        let s0 = k as f64 * d;
+        let mid = s0 + 0.25 * d;
+        // Value at the row centre: integrate half a row.
+        u.push(acc + (c - 8.0 * mid) * w * 0.5 * d);
+        acc += (c - 8.0 * (s0 + 0.5 * d)) * w * d;
+    }
+    u
+}
+
+fn run(label: &str, p: &Params) -> Result<CaseOutput, String> {
+    let nu = 1.0;
+    let u0 = p.re;
+    let force = 8.0 * nu * u0;
+    let c0 = (u0 * u0).max(nu * u0).max(force).sqrt() / p.delta.sqrt();
+    let dx = 1.0 / p.n as f64;
+    let h = p.numerics.h_over_dx * dx;
+    let layers = (p.numerics.a_max * p.numerics.h_over_dx).ceil() as usize;
+    let mut s = scene::couette::<2>(p.length_cells as f64 * dx, 1.0, dx, h, layers, 1.0, 0.0);
+    s.gravity = Vector::<2>::new(force, 0.0);
+    let config = RunConfig::default();
+    let b_min = if p.method.is_esph() {
+        short_axis::<2>(p.numerics.a_max)
+    } else {
+        1.0
+    };
+    let gain = if p.k_centre > 0.0 {
+        let dt = config.step.dt(b_min * h, c0, u0, 0.0, nu);
+        p.k_centre * 2.0 * h / (u0 * dt)
+    } else {
+        p.gain
+    };
+    let method = p.numerics.method(p.method, nu, c0, gain);
+    let mut sim = Simulation::new(method, s, config).map_err(|e| e.to_string())?;
+    let nf = sim.particles().n_fluid();
+    let mut out = CaseOutput::default();
+    let mut series = Series::new("profile", &["tau", "eta", "u_over_U0"]);
+    let mut log = RunLog::default();
+    let mut times: Vec<(String, f64)> = p.taus.iter().map(|t| (tau_key(*t), *t)).collect();
+    times.push(("steady".into(), p.tau_steady));
+    let mut last_rows = Vec::new();
+    for (key, tau) in &times {
+        if out.status != CaseStatus::Completed {
+            for m in ["linf", "l2", "wall_slip"] {
+                out.metric(format!("{m}.{key}"), f64::NAN);
+            }
+            continue;
+        }
+        let outcome = sim.run(tau * 1.0 / nu, p.max_steps, |_, d| log.add(d));
+        out.status = viscous::status(&outcome);
+        if out.status != CaseStatus::Completed {
+            for m in ["linf", "l2", "wall_slip"] {
+                out.metric(format!("{m}.{key}"), f64::NAN);
+            }
+            continue;
+        }
+        if sim.time() < *tau {
+            out.status = CaseStatus::Unstable {
+                t: sim.time(),
+                step: log.steps,
+                reason: format!("max_steps {} reached before τ = {tau}", p.max_steps),
+            };
+            continue;
+        }
+        let t = sim.time() * nu;
+        let part = sim.particles();
+        let (x, v, a) = (&part.x[..nf], &part.v[..nf], &part.a[..nf]);
+        let (mut emax, mut e2) = (0.0_f64, 0.0);
+        for i in 0..nf {
+            let e = v[i][0] / u0 - startup_velocity(x[i][1], t);
+            emax = emax.max(e.abs());
+            e2 += e * e;
+        }
+        let r = rows(x, v, a, p.n, u0);
+        let eta = |k: usize| (k as f64 + 0.5) / p.n as f64;
+        let exact_rows: Vec<f64> = (0..p.n).map(|k| startup_velocity(eta(k), t)).collect();
+        let lo = [0, 1, 2];
+        let hi = [p.n - 1, p.n - 2, p.n - 3];
+        let slip = 0.5
+            * (to_wall(lo.map(|k| r[k].0)) - to_wall(lo.map(|k| exact_rows[k]))
+                + to_wall(hi.map(|k| r[k].0))
+                - to_wall(hi.map(|k| exact_rows[k])));
+        out.metric(format!("linf.{key}"), emax);
+        out.metric(format!("l2.{key}"), (e2 / nf as f64).sqrt());
+        out.metric(format!("wall_slip.{key}"), slip);
+        for (k, row) in r.iter().enumerate() {
+            series.push(label, vec![*tau, eta(k), row.0]);
+        }
+        last_rows = r;
+    }
+    let lattice = p.numerics.lattice_factor(p.method, None);
+    let bound = (1.0 / lattice - 1.0).abs() + p.wall_coefficient * dx;
+    out.metric("lattice_factor", lattice);
+    out.metric("steady_bound", bound);
+    let steady = out.get("linf.steady").unwrap_or(f64::NAN);
+    out.metric("steady_linf_margin", steady - bound);
+    if p.method.is_esph() {
+        let pred = if out.status == CaseStatus::Completed && !last_rows.is_empty() {
+            let a_rows: Vec<f64> = if p.method == Variant::EsphMetric {
+                last_rows.iter().map(|r| r.1).collect()
+            } else {
+                vec![1.0; last_rows.len()]
+            };
+            let u = metric_prediction(&a_rows);
+            let pred_centre = u.iter().copied().fold(0.0, f64::max);
+            out.metric("metric_prediction_centre", pred_centre);
+            last_rows
+                .iter()
+                .zip(&u)
+                .map(|(r, u)| (r.0 - u).abs())
+                .fold(0.0, f64::max)
+        } else {
+            f64::NAN
+        };
+        out.metric("metric_prediction_linf", pred);
+    }
+    if let Some(r) = last_rows.iter().map(|r| r.0).reduce(f64::max) {
+        out.metric("centre_u_over_U0.steady", r);
+    }
+    out.metric("gain", if p.method.is_esph() { gain } else { 0.0 });
+    out.metric("c0_over_U0", c0 / u0);
+    out.metric("n_fluid", nf as f64);
+    log.record(nf, &mut out);
+    out.series.push(series);
+    Ok(out)
+}
+
+impl Study for Poiseuille {
+    fn id(&self) -> &'static str {
+        "poiseuille"
+    }
+
+    fn validate(&self, case: &Case) -> Result<(), InputError> {
+        params(case).map(|_| ())
+    }
+
+    fn run_case(&self, case: &Case, progress: &Progress) -> Result<CaseOutput, CaseError> {
+        let p = params(case).map_err(|e| CaseError::new(&case.label, e.to_string()))?;
+        progress.message(case.label.clone());
+        run(&case.label, &p).map_err(|e| CaseError::new(&case.label, e))
+    }
+
+    fn summarise(&self, input: &SummaryInput<'_>) -> Result<Summary, CaseError> {
+        summarise(input)
+    }
+}
+
+struct Row<'a> {
+    p: Params,
+    key: String,
+    out: &'a CaseOutput,
+}
+
+fn summarise(input: &SummaryInput<'_>) -> Result<Summary, CaseError> {
+    let rows: Vec<Row<'_>> = input
+        .cases
+        .iter()
+        .zip(input.outputs)
+        .map(|(c, o)| {
+            params(c).map(|p| Row {
+                key: method_key(&c.group, &p),
+                p,
+                out: o,
+            })
+        })
+        .collect::<Result<_, _>>()
+        .map_err(|e| CaseError::new("summary", e.to_string()))?;
+    let mut s = Summary::default();
+    let get = |o: &CaseOutput, m: &str| o.get(m).unwrap_or(f64::NAN);
+    let level = rows.first().map(|r| r.p.confidence).unwrap_or(0.95);
+    let pct = (level * 100.0).round();
+    let mut keys: Vec<String> = rows.iter().map(|r| r.key.clone()).collect();
+    keys.dedup();
+    keys.sort();
+    keys.dedup();
+    let mut res: Vec<f64> = rows.iter().map(|r| r.p.re).collect();
+    res.sort_by(f64::total_cmp);
+    res.dedup();
+    let taus: Vec<(String, f64)> = rows
+        .first()
+        .map(|r| {
+            let mut t: Vec<(String, f64)> = r.p.taus.iter().map(|t| (tau_key(*t), *t)).collect();
+            t.push(("steady".into(), r.p.tau_steady));
+            t
+        })
+        .unwrap_or_default();
+    let md = &mut s.markdown;
+
+    // Error table.
+    let _ = writeln!(
+        md,
+        "### Error against the series solution\n\nL∞ of (u − u_exact)/U₀ over the fluid particles at each τ (steady: τ = {}); `bound` is the a-priori steady tolerance |1/Λ − 1| + c_wall·Δx/L; slip is the extrapolated wall velocity minus the exact one, /U₀; cost in particle-steps and pair evaluations; ā, a_max and the clamped fraction are time averages (eSPH).\n",
+        taus.last().map(|t| t.1).unwrap_or(f64::NAN)
+    );
+    let head: Vec<String> = taus.iter().map(|t| format!("L∞ {}", t.0)).collect();
+    let _ = writeln!(
+        md,
+        "| method | Re | L/Δx | status | {} | L2 steady | bound | slip steady | steps | particle-steps | pairs | ā | a_max | clamped |\n| --- | --- | --- | --- |{} --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+        head.join(" | "),
+        " --- |".repeat(taus.len())
+    );
+    for r in &rows {
+        let status = match &r.out.status {
+            CaseStatus::Completed => "ok".to_string(),
+            CaseStatus::Unstable { t, reason, .. } => {
+                format!("**unstable** at τ = {} ({reason})", fmt_sig(*t, 3))
+            }
+        };
+        let cells: Vec<String> = taus
+            .iter()
+            .map(|t| fmt_sig(get(r.out, &format!("linf.{}", t.0)), 3))
+            .collect();
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} | {status} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+            r.key,
+            r.p.re,
+            r.p.n,
+            cells.join(" | "),
+            fmt_sig(get(r.out, "l2.steady"), 3),
+            fmt_sig(get(r.out, "steady_bound"), 3),
+            fmt_sig(get(r.out, "wall_slip.steady"), 2),
+            get(r.out, "steps"),
+            fmt_sig(get(r.out, "particle_steps"), 3),
+            fmt_sig(get(r.out, "pair_evaluations"), 3),
+            fmt_sig(get(r.out, "a_mean"), 4),
+            fmt_sig(get(r.out, "a_max"), 4),
+            fmt_sig(get(r.out, "a_clamped_fraction"), 2),
+        );
+    }
+
+    // Observed orders.
+    let _ = writeln!(
+        md,
+        "\n### Observed order in Δx (steady L∞, fixed h/Δx)\n\nLeast-squares slope of log L∞ against log Δx with its {pct} % interval (NaN with two resolutions).\n\n| method | Re | order | interval | points |\n| --- | --- | --- | --- | --- |"
+    );
+    for key in &keys {
+        for &re in &res {
+            let pts: Vec<(f64, f64)> = rows
+                .iter()
+                .filter(|r| &r.key == key && r.p.re == re)
+                .map(|r| (1.0 / r.p.n as f64, get(r.out, "linf.steady")))
+                .filter(|p| p.1.is_finite() && p.1 > 0.0)
+                .collect();
+            let fit = linear_fit(
+                &pts.iter().map(|p| p.0.ln()).collect::<Vec<_>>(),
+                &pts.iter().map(|p| p.1.ln()).collect::<Vec<_>>(),
+                level,
+            );
+            let case = format!("group=order;method={key};re={re}");
+            let (o, lo, hi) = fit.map_or((f64::NAN, f64::NAN, f64::NAN), |f| {
+                (f.slope, f.slope_lo, f.slope_hi)
+            });
+            for (name, v) in [("order", o), ("order_lo", lo), ("order_hi", hi)] {
+                s.metrics.push(Metric {
+                    case: case.clone(),
+                    name: name.into(),
+                    value: v,
+                });
+            }
+            let _ = writeln!(
+                md,
+                "| {key} | {re} | {} | [{}, {}] | {} |",
+                fmt_sig(o, 3),
+                fmt_sig(lo, 3),
+                fmt_sig(hi, 3),
+                pts.len()
+            );
+        }
+    }
+
+    // eSPH against the method note's metric-mode prediction.
+    let esph: Vec<&Row<'_>> = rows.iter().filter(|r| r.p.method.is_esph()).collect();
+    if !esph.is_empty() {
+        let _ = writeln!(
+            md,
+            "\n### eSPH against the method note's viscosity prediction\n\nThe `metric` mode should converge to d/dy(ν b² du/dy) = −F: with the measured row-mean a (b = 1/a) that predicts the steady centreline below; `isotropic` predicts the parabola (centre 1). `max |u − u_pred|` is over rows, /U₀.\n\n| method | Re | L/Δx | centre u/U₀ | predicted centre | max \\|u − u_pred\\| | L∞ vs exact |\n| --- | --- | --- | --- | --- | --- | --- |"
+        );
+        for r in esph {
+            let _ = writeln!(
+                md,
+                "| {} | {} | {} | {} | {} | {} | {} |",
+                r.key,
+                r.p.re,
+                r.p.n,
+                fmt_sig(get(r.out, "centre_u_over_U0.steady"), 4),
+                fmt_sig(get(r.out, "metric_prediction_centre"), 4),
+                fmt_sig(get(r.out, "metric_prediction_linf"), 3),
+                fmt_sig(get(r.out, "linf.steady"), 3),
+            );
+        }
+    }
+
+    // Profiles: one figure per method and Re, finest resolution.
+    let profile_rows = |r: &Row<'_>, tau: f64| -> Vec<(f64, f64)> {
+        r.out
+            .series
+            .iter()
+            .filter(|sr| sr.name == "profile")
+            .flat_map(|sr| sr.rows.iter())
+            .filter(|(_, v)| v[0] == tau)
+            .map(|(_, v)| (v[2], v[1]))
+            .collect()
+    };
+    for key in &keys {
+        for &re in &res {
+            let Some(r) = rows
+                .iter()
+                .filter(|r| &r.key == key && r.p.re == re)
+                .max_by_key(|r| r.p.n)
+            else {
+                continue;
+            };
+            let mut fig = Figure::new(
+                format!("profiles_{key}_re{}", re.to_string().replace('.', "p")),
+                format!("{key}, Re = {re}, L/Δx = {}: u/U₀ (row means) vs exact", r.p.n),
+                Axis::linear("u/U₀", "1"),
+                Axis::linear("η = y/L", "1"),
+            );
+            for (name, tau) in &taus {
+                fig.push(Curve::points(name.clone(), profile_rows(r, *tau)));
+            }
+            for (name, tau) in &taus {
+                let pts = (0..=50)
+                    .map(|k| {
+                        let eta = k as f64 / 50.0;
+                        (startup_velocity(eta, *tau), eta)
+                    })
+                    .collect();
+                fig.push(Curve::reference(format!("exact {name}"), pts));
+            }
+            s.figures.push(fig);
+        }
+    }
+
+    // Error vs Δx and vs cost.
+    for &re in &res {
+        let mut fig = Figure::new(
+            format!("error_vs_dx_re{}", re.to_string().replace('.', "p")),
+            format!("Steady L∞ error vs Δx/L, Re = {re}"),
+            Axis::log("Δx/L", "1"),
+            Axis::log("L∞ (u − u_exact)/U₀", "1"),
+        );
+        let mut unstable = Vec::new();
+        for key in &keys {
+            let sel: Vec<&Row<'_>> = rows
+                .iter()
+                .filter(|r| &r.key == key && r.p.re == re)
+                .collect();
+            fig.push(Curve::line(
+                key.clone(),
+                sel.iter()
+                    .map(|r| (1.0 / r.p.n as f64, get(r.out, "linf.steady")))
+                    .collect(),
+            ));
+            unstable.extend(
+                sel.iter()
+                    .filter(|r| r.out.status != CaseStatus::Completed)
+                    .map(|r| (1.0 / r.p.n as f64, 1.0)),
+            );
+        }
+        if !unstable.is_empty() {
+            fig.push(Curve::points("unstable (drawn at 1)", unstable));
+        }
+        let dxs: Vec<f64> = rows.iter().map(|r| 1.0 / r.p.n as f64).collect();
+        let (lo, hi) = dxs
+            .iter()
+            .fold((f64::INFINITY, 0.0_f64), |(l, h), v| (l.min(*v), h.max(*v)));
+        if hi > lo {
+            fig.push(Curve::slope_guide(1.0, hi, lo, 0.1));
+            fig.push(Curve::slope_guide(2.0, hi, lo, 0.1));
+        }
+        s.figures.push(fig);
+    }
+    let mut fig = Figure::new(
+        "error_vs_wall_time",
+        "Steady L∞ error vs wall time, one point per case",
+        Axis::log("wall time", "s"),
+        Axis::log("L∞ (u − u_exact)/U₀", "1"),
+    );
+    for key in &keys {
+        fig.push(Curve::points(
+            key.clone(),
+            rows.iter()
+                .filter(|r| &r.key == key)
+                .map(|r| (get(r.out, "wall_s"), get(r.out, "linf.steady")))
+                .collect(),
+        ));
+    }
+    s.figures.push(fig);
+    Ok(s)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn metric_prediction_is_the_parabola_for_round_kernels() {
+        let n = 40;
+        let u = metric_prediction(&vec![1.0; n]);
+        for (k, u) in u.iter().enumerate() {
+            let eta = (k as f64 + 0.5) / n as f64;
+            assert!((u - 4.0 * eta * (1.0 - eta)).abs() < 1e-12, "{k}: {u}");
+        }
+        // A uniform a scales the profile by a² (cross-stream viscosity ν b² = ν/a²).
+        let v = metric_prediction(&vec![1.5; n]);
+        assert!((v[n / 2] / u[n / 2] - 2.25).abs() < 1e-12);
+    }
+
+    #[test]
+    fn wall_extrapolation_is_exact_for_parabolas() {
+        let f = |y: f64| 3.0 + 2.0 * y - 5.0 * y * y;
+        assert!((to_wall([f(0.5), f(1.5), f(2.5)]) - f(0.0)).abs() < 1e-12);
+    }
+}

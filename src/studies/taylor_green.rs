@@ -1,0 +1,646 @@
+//! Study `taylor-green`: decay of the 2D Taylor–Green vortex, the numerical-diffusion number
+//! `ν_eff/ν` of SPH and eSPH.
+//!
+//! Periodic unit square, `U = 1`, `ν = 1/Re`, `c₀ = (c0_over_u)·U`, initial velocity the exact
+//! field [`TaylorGreen`] (Adami, Hu & Adams 2013, JCP 241:292, §4.1) on a regular or seeded
+//! jittered lattice, pressure from summation density (the exact initial pressure is not
+//! imposed; it is ≤ ρU²/4 against ρc₀² = 100ρU², an acoustic transient of 0.25 % in density).
+//! The exact kinetic energy decays as `e^{2bt}`, `b = −8π²ν`.
+//!
+//! Per case: `ke_over_exact`, `vmax_over_exact` at the end (`E/E₀` over `e^{2bt}`, `max|v|/U`
+//! over `e^{bt}`), `nu_ratio` = `ν_eff/ν` from the least-squares slope `s` of `ln(E/E₀)`
+//! against `t` over the samples (`ν_eff/ν = s/(2b)`) with its interval `nu_ratio_lo/hi`,
+//! `l1_error` (time-averaged `Σ|v − v_exact| / Σ|v_exact|` at the particles), the a-priori
+//! lattice factor `lattice_factor` = `Λ(k)` of the viscous operator for the vortex's wave
+//! vector `k = 2π(1, 1)` ([`viscous::lattice_factor`]), and for eSPH the method note's
+//! `metric`-mode prediction: `nu_parallel` = `⟨a²⟩`, `nu_perp` = `⟨b²⟩` (particle and time
+//! averages, in units of ν), and `nu_predicted` = `Λ · Σ_i Σ_c ∇v_cᵀ M_i⁻¹ ∇v_c / Σ_i |∇v|²`
+//! with `M⁻¹ = b² I + (a² − b²) ûûᵀ` at each particle's own `a` and velocity direction, i.e.
+//! the energy dissipation of `∇·(ν M⁻¹ ∇v)` to leading order (`isotropic` mode: `Λ`). Cost:
+//! `particle_steps`, `pair_evaluations`, `steps`, `a_mean`, `a_max`, `a_clamped_fraction`.
+//!
+//! The summary gives each eSPH case the verdict "less / same / more diffusive than SPH at
+//! equal cost" against SPH-Müller (same viscosity term, same lattice and Re), whose
+//! `ν_eff/ν` is interpolated in log(pair evaluations) across resolutions.
+//!
+//! Entry point: [`TaylorGreenStudy`].
+
+use super::viscous::{self, Numerics, RunLog, Variant};
+use crate::analytic::taylor_green::TaylorGreen;
+use crate::math::Vector;
+use crate::method::{RunConfig, Simulation};
+use crate::report::fmt_sig;
+use crate::report::plot::{Axis, Curve, Figure};
+use crate::scene;
+use crate::study::fit::linear_fit;
+use crate::study::{
+    Case, CaseError, CaseOutput, CaseStatus, InputError, Metric, Progress, Series, Study, Summary,
+    SummaryInput,
+};
+use serde::Deserialize;
+use std::f64::consts::PI;
+use std::fmt::Write;
+
+/// The study.
+pub struct TaylorGreenStudy;
+
+#[derive(Deserialize, Debug, Clone)]
+#[serde(deny_unknown_fields)]
+struct Params {
+    method: Variant,
+    nx: usize,
+    re: f64,
+    gain: f64,
+    jitter: f64,
+    seed: u64,
+    c0_over_u: f64,
+    t_end: f64,
+    sample_dt: f64,
+    numerics: Numerics,
+    same_band: f64,
+    max_steps: u64,
+    confidence: f64,
+}
+
+fn params(case: &Case) -> Result<Params, InputError> {
+    let p: Params = case.decode()?;
+    let bad = |key: &str, msg: String| {
+        Err(InputError::key(
+            &case.file,
+            format!("parameters.{key}"),
+            format!("case {}: {msg}", case.label),
+        ))
+    };
+    if let Err((k, m)) = p.numerics.check() {
+        return bad(&format!("numerics.{k}"), m);
+    }
+    let reach = p.numerics.a_max * p.numerics.h_over_dx * 1.25;
+    if !(p.nx as f64 >= 2.0 * reach && p.nx <= 400) {
+        return bad(
+            "nx",
+            format!("{} is outside [2.5 a_max h/Δx, 400]", p.nx),
+        );
+    }
+    if !(p.re > 0.0 && p.re.is_finite()) {
+        return bad("re", format!("{} must be > 0", p.re));
+    }
+    if !(p.gain >= 0.0 && (0.0..=0.3).contains(&p.jitter)) {
+        return bad("gain", "gain ≥ 0, jitter in [0, 0.3]".into());
+    }
+    if !(p.c0_over_u >= 5.0) {
+        return bad("c0_over_u", format!("{} < 5: not weakly compressible", p.c0_over_u));
+    }
+    if !(p.t_end > 0.0 && p.sample_dt > 0.0 && p.sample_dt * 4.0 <= p.t_end) {
+        return bad(
+            "sample_dt",
+            "need t_end > 0 and at least four samples (sample_dt ≤ t_end/4)".into(),
+        );
+    }
+    if !(p.same_band >= 0.0 && p.confidence > 0.5 && p.confidence < 1.0) {
+        return bad("same_band", "same_band ≥ 0, confidence in (0.5, 1)".into());
+    }
+    match case.group.as_str() {
+        "sph" | "esph_gain" | "esph_control" | "esph_jitter" => Ok(p),
+        g => Err(InputError::key(
+            &case.file,
+            format!("sweep.{g}"),
+            "unknown sweep group; this study has sph, esph_gain, esph_control, esph_jitter",
+        )),
+    }
+}
+
+fn method_key(p: &Params) -> String {
+    if p.method.is_esph() {
+        format!("{}_gain{}", p.method.name(), p.gain)
+    } else {
+        p.method.name().to_string()
+    }
+}
+
+/// `(Σ|v − v_exact|, Σ|v_exact|, Σ ∇vᵀM⁻¹∇v, Σ|∇v|², Σ a², Σ b²)` at time `t`.
+fn sample(tg: &TaylorGreen, x: &[Vector<2>], v: &[Vector<2>], a: &[f64], t: f64) -> [f64; 6] {
+    let k = 2.0 * PI / tg.length;
+    let amp = tg.u0 * (tg.decay_rate() * t).exp();
+    let mut s = [0.0; 6];
+    for i in 0..x.len() {
+        let e = tg.velocity(&x[i], t);
+        s[0] += (v[i] - e).norm();
+        s[1] += e.norm();
+        let (sx, cx) = (k * x[i][0]).sin_cos();
+        let (sy, cy) = (k * x[i][1]).sin_cos();
+        // Rows: ∇u, ∇v (exact).
+        let gu = Vector::<2>::new(amp * k * sx * sy, -amp * k * cx * cy);
+        let gv = Vector::<2>::new(amp * k * cx * cy, -amp * k * sx * sy);
+        let (ai, bi) = (a[i], 1.0 / a[i]);
+        let speed = v[i].norm();
+        let u = if speed > 0.0 {
+            v[i] / speed
+        } else {
+            Vector::<2>::new(1.0, 0.0)
+        };
+        let q = |g: &Vector<2>| bi * bi * g.norm_squared() + (ai * ai - bi * bi) * u.dot(g).powi(2);
+        s[2] += q(&gu) + q(&gv);
+        s[3] += gu.norm_squared() + gv.norm_squared();
+        s[4] += ai * ai;
+        s[5] += bi * bi;
+    }
+    s
+}
+
+fn run(label: &str, p: &Params) -> Result<CaseOutput, String> {
+    let u0 = 1.0;
+    let nu = u0 / p.re;
+    let tg = TaylorGreen {
+        u0,
+        length: 1.0,
+        nu,
+        rho: 1.0,
+    };
+    let dx = 1.0 / p.nx as f64;
+    let h = p.numerics.h_over_dx * dx;
+    let mut s = scene::periodic_box::<2>(&Vector::<2>::new(1.0, 1.0), dx, h, 1.0, p.jitter, p.seed);
+    for i in 0..s.particles.len() {
+        s.particles.v[i] = tg.velocity(&s.particles.x[i], 0.0);
+    }
+    let method = p.numerics.method(p.method, nu, p.c0_over_u * u0, p.gain);
+    let mut sim = Simulation::new(method, s, RunConfig::default()).map_err(|e| e.to_string())?;
+    let nf = sim.particles().n_fluid();
+    let ke = |sim: &Simulation<2>| {
+        let pt = sim.particles();
+        (0..nf)
+            .map(|i| 0.5 * pt.m[i] * pt.v[i].norm_squared())
+            .sum::<f64>()
+    };
+    let vmax = |sim: &Simulation<2>| {
+        sim.particles().v[..nf]
+            .iter()
+            .map(|v| v.norm())
+            .fold(0.0, f64::max)
+    };
+    let ke0 = ke(&sim);
+    let vmax0 = vmax(&sim);
+    let mut out = CaseOutput::default();
+    let mut series = Series::new("decay", &["t", "vmax_over_U", "ke_over_ke0"]);
+    series.push(label, vec![0.0, vmax0 / u0, 1.0]);
+    let mut log = RunLog::default();
+    let (mut ts, mut lnke) = (vec![0.0], vec![0.0]);
+    let mut sums = [0.0; 6];
+    let mut samples = 0usize;
+    let n_samples = (p.t_end / p.sample_dt).round() as usize;
+    for k in 1..=n_samples {
+        let target = k as f64 * p.sample_dt;
+        let outcome = sim.run(target, p.max_steps, |_, d| log.add(d));
+        out.status = viscous::status(&outcome);
+        if out.status != CaseStatus::Completed {
+            break;
+        }
+        if sim.time() < target {
+            out.status = CaseStatus::Unstable {
+                t: sim.time(),
+                step: log.steps,
+                reason: format!("max_steps {} reached before t = {target}", p.max_steps),
+            };
+            break;
+        }
+        let t = sim.time();
+        let (e, vm) = (ke(&sim) / ke0, vmax(&sim) / u0);
+        series.push(label, vec![t, vm, e]);
+        if !(e > 0.0) {
+            break;
+        }
+        ts.push(t);
+        lnke.push(e.ln());
+        let pt = sim.particles();
+        let s = sample(&tg, &pt.x[..nf], &pt.v[..nf], &pt.a[..nf], t);
+        for (acc, v) in sums.iter_mut().zip(s) {
+            *acc += v;
+        }
+        samples += 1;
+    }
+    let two_b = 2.0 * tg.decay_rate();
+    let fit = linear_fit(&ts, &lnke, p.confidence);
+    let completed = out.status == CaseStatus::Completed;
+    let (r, lo, hi) = match fit {
+        Some(f) if completed => (f.slope / two_b, f.slope_hi / two_b, f.slope_lo / two_b),
+        _ => (f64::NAN, f64::NAN, f64::NAN),
+    };
+    out.metric("nu_ratio", r);
+    out.metric("nu_ratio_lo", lo);
+    out.metric("nu_ratio_hi", hi);
+    let lattice = p.numerics.lattice_factor(
+        p.method,
+        Some(Vector::<2>::new(1.0, 1.0) * (2.0 * PI / p.nx as f64)),
+    );
+    out.metric("lattice_factor", lattice);
+    out.metric("nu_ratio_minus_lattice", r - lattice);
+    let t_last = ts.last().copied().unwrap_or(0.0);
+    let end = |v: f64| if completed { v } else { f64::NAN };
+    out.metric(
+        "ke_over_exact",
+        end(lnke.last().map_or(f64::NAN, |l| l.exp()) / tg.kinetic_energy_ratio(t_last)),
+    );
+    out.metric(
+        "vmax_over_exact",
+        end(vmax(&sim) / u0 / tg.vmax_ratio(t_last)),
+    );
+    out.metric(
+        "l1_error",
+        end(if samples > 0 { sums[0] / sums[1] } else { f64::NAN }),
+    );
+    if p.method.is_esph() {
+        let n = (samples * nf).max(1) as f64;
+        out.metric("nu_parallel", sums[4] / n);
+        out.metric("nu_perp", sums[5] / n);
+        let aniso = if p.method == Variant::EsphMetric {
+            sums[2] / sums[3]
+        } else {
+            1.0
+        };
+        out.metric("nu_predicted", end(lattice * aniso));
+    }
+    out.metric("n_fluid", nf as f64);
+    log.record(nf, &mut out);
+    out.series.push(series);
+    Ok(out)
+}
+
+impl Study for TaylorGreenStudy {
+    fn id(&self) -> &'static str {
+        "taylor-green"
+    }
+
+    fn validate(&self, case: &Case) -> Result<(), InputError> {
+        params(case).map(|_| ())
+    }
+
+    fn run_case(&self, case: &Case, progress: &Progress) -> Result<CaseOutput, CaseError> {
+        let p = params(case).map_err(|e| CaseError::new(&case.label, e.to_string()))?;
+        progress.message(case.label.clone());
+        run(&case.label, &p).map_err(|e| CaseError::new(&case.label, e))
+    }
+
+    fn summarise(&self, input: &SummaryInput<'_>) -> Result<Summary, CaseError> {
+        summarise(input)
+    }
+}
+
+struct Row<'a> {
+    p: Params,
+    key: String,
+    out: &'a CaseOutput,
+}
+
+/// `y` of the SPH-Müller points `(log pairs, y)` at `log pairs = x`, linear in between and
+/// held at the ends; the flag says whether `x` was outside the range.
+fn interpolate(points: &[(f64, f64)], x: f64) -> Option<(f64, bool)> {
+    let first = points.first()?;
+    let last = points.last()?;
+    if x <= first.0 {
+        return Some((first.1, x < first.0));
+    }
+    if x >= last.0 {
+        return Some((last.1, x > last.0));
+    }
+    points.windows(2).find(|w| x <= w[1].0).map(|w| {
+        let f = (x - w[0].0) / (w[1].0 - w[0].0);
+        (w[0].1 + f * (w[1].1 - w[0].1), false)
+    })
+}
+
+fn summarise(input: &SummaryInput<'_>) -> Result<Summary, CaseError> {
+    let rows: Vec<Row<'_>> = input
+        .cases
+        .iter()
+        .zip(input.outputs)
+        .map(|(c, o)| {
+            params(c).map(|p| Row {
+                key: method_key(&p),
+                p,
+                out: o,
+            })
+        })
+        .collect::<Result<_, _>>()
+        .map_err(|e| CaseError::new("summary", e.to_string()))?;
+    let mut s = Summary::default();
+    let get = |o: &CaseOutput, m: &str| o.get(m).unwrap_or(f64::NAN);
+    let mut keys: Vec<String> = rows.iter().map(|r| r.key.clone()).collect();
+    keys.sort();
+    keys.dedup();
+    let mut lattices: Vec<(f64, f64)> = rows.iter().map(|r| (r.p.re, r.p.jitter)).collect();
+    lattices.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1)));
+    lattices.dedup();
+    let md = &mut s.markdown;
+
+    let _ = writeln!(
+        md,
+        "### Effective viscosity and decay\n\nν_eff/ν from the least-squares slope of ln(E/E₀) against t (interval in brackets); Λ is the a-priori lattice factor of the viscous operator for the vortex's wave vector; E/E_exact and max|v|/exact at the end time; L1 is Σ|v − v_exact|/Σ|v_exact| averaged over samples. eSPH: ν_∥ = ⟨a²⟩ν and ν_⊥ = ⟨b²⟩ν (method note, `metric` mode), predicted ν_eff/ν (see the module doc), verdict against SPH-Müller at equal cost (pair evaluations).\n"
+    );
+    let _ = writeln!(
+        md,
+        "| method | Re | jitter | nx | status | ν_eff/ν | Λ | E/E_exact | max\\|v\\|/exact | L1 | ā | clamped | ν_∥/ν | ν_⊥/ν | predicted ν_eff/ν | pairs | verdict |\n| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"
+    );
+    for r in &rows {
+        let status = match &r.out.status {
+            CaseStatus::Completed => "ok".to_string(),
+            CaseStatus::Unstable { t, reason, .. } => {
+                format!("**unstable** at t = {} ({reason})", fmt_sig(*t, 3))
+            }
+        };
+        let mut verdict = String::from("—");
+        if r.p.method.is_esph() {
+            let sph: Vec<(f64, f64, f64)> = {
+                let mut v: Vec<(f64, f64, f64)> = rows
+                    .iter()
+                    .filter(|q| {
+                        q.p.method == Variant::SphMuller
+                            && q.p.re == r.p.re
+                            && q.p.jitter == r.p.jitter
+                    })
+                    .map(|q| {
+                        let half = 0.5 * (get(q.out, "nu_ratio_hi") - get(q.out, "nu_ratio_lo"));
+                        (get(q.out, "pair_evaluations").ln(), get(q.out, "nu_ratio"), half)
+                    })
+                    .filter(|q| q.0.is_finite() && q.1.is_finite())
+                    .collect();
+                v.sort_by(|a, b| a.0.total_cmp(&b.0));
+                v
+            };
+            let pts: Vec<(f64, f64)> = sph.iter().map(|q| (q.0, q.1)).collect();
+            let x = get(r.out, "pair_evaluations").ln();
+            let mine = get(r.out, "nu_ratio");
+            let band = r.p.same_band;
+            let unstable = r.out.status != CaseStatus::Completed;
+            let (code, text) = match interpolate(&pts, x) {
+                _ if unstable => (2.0, "unstable".to_string()),
+                Some((sph_ratio, outside)) if mine.is_finite() => {
+                    let d = mine - sph_ratio;
+                    let (c, w) = if d < -band {
+                        (-1.0, "less diffusive")
+                    } else if d > band {
+                        (1.0, "more diffusive")
+                    } else {
+                        (0.0, "same")
+                    };
+                    s.metrics.push(Metric {
+                        case: format!(
+                            "group=verdict;method={};re={};jitter={};nx={}",
+                            r.key, r.p.re, r.p.jitter, r.p.nx
+                        ),
+                        name: "sph_nu_ratio_at_equal_cost".into(),
+                        value: sph_ratio,
+                    });
+                    (
+                        c,
+                        format!(
+                            "{w} (SPH {}{})",
+                            fmt_sig(sph_ratio, 3),
+                            if outside { ", beyond SPH's cost range: end value" } else { "" }
+                        ),
+                    )
+                }
+                _ => (f64::NAN, "no verdict: unstable or no SPH reference".to_string()),
+            };
+            s.metrics.push(Metric {
+                case: format!(
+                    "group=verdict;method={};re={};jitter={};nx={}",
+                    r.key, r.p.re, r.p.jitter, r.p.nx
+                ),
+                name: "verdict".into(),
+                value: code,
+            });
+            verdict = text;
+        }
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} | {} | {status} | {} [{}, {}] | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {verdict} |",
+            r.key,
+            r.p.re,
+            r.p.jitter,
+            r.p.nx,
+            fmt_sig(get(r.out, "nu_ratio"), 4),
+            fmt_sig(get(r.out, "nu_ratio_lo"), 3),
+            fmt_sig(get(r.out, "nu_ratio_hi"), 3),
+            fmt_sig(get(r.out, "lattice_factor"), 3),
+            fmt_sig(get(r.out, "ke_over_exact"), 3),
+            fmt_sig(get(r.out, "vmax_over_exact"), 3),
+            fmt_sig(get(r.out, "l1_error"), 3),
+            fmt_sig(get(r.out, "a_mean"), 4),
+            fmt_sig(get(r.out, "a_clamped_fraction"), 2),
+            fmt_sig(get(r.out, "nu_parallel"), 3),
+            fmt_sig(get(r.out, "nu_perp"), 3),
+            fmt_sig(get(r.out, "nu_predicted"), 3),
+            fmt_sig(get(r.out, "pair_evaluations"), 3),
+        );
+    }
+
+    // SPH approaching 1: |ν_eff/ν − 1| at the finest over the coarsest resolution.
+    for method in [Variant::SphMuller, Variant::SphMorris] {
+        for &(re, jitter) in &lattices {
+            let mut sel: Vec<(usize, f64)> = rows
+                .iter()
+                .filter(|r| r.p.method == method && r.p.re == re && r.p.jitter == jitter)
+                .map(|r| (r.p.nx, (get(r.out, "nu_ratio") - 1.0).abs()))
+                .collect();
+            sel.sort_by_key(|q| q.0);
+            if let (Some(c), Some(f)) = (sel.first(), sel.last())
+                && f.0 > c.0
+            {
+                s.metrics.push(Metric {
+                    case: format!(
+                        "group=convergence;method={};re={re};jitter={jitter}",
+                        method.name()
+                    ),
+                    name: "excess_finest_over_coarsest".into(),
+                    value: f.1 / c.1,
+                });
+            }
+        }
+    }
+
+    // Figures: decay curves per lattice and resolution.
+    let decay = |r: &Row<'_>, col: usize| -> Vec<(f64, f64)> {
+        r.out
+            .series
+            .iter()
+            .filter(|sr| sr.name == "decay")
+            .flat_map(|sr| sr.rows.iter())
+            .map(|(_, v)| (v[0], v[col]))
+            .collect()
+    };
+    let mut nxs: Vec<usize> = rows.iter().map(|r| r.p.nx).collect();
+    nxs.sort();
+    nxs.dedup();
+    for &(re, jitter) in &lattices {
+        for &nx in &nxs {
+            let sel: Vec<&Row<'_>> = rows
+                .iter()
+                .filter(|r| r.p.re == re && r.p.jitter == jitter && r.p.nx == nx)
+                .collect();
+            if sel.is_empty() {
+                continue;
+            }
+            let Some(t_end) = sel.first().map(|r| r.p.t_end) else {
+                continue;
+            };
+            let mut fig = Figure::new(
+                format!(
+                    "decay_re{}_jitter{}_nx{nx}",
+                    re,
+                    jitter.to_string().replace('.', "p")
+                ),
+                format!("Kinetic energy decay, Re = {re}, jitter {jitter}·Δx, nx = {nx}"),
+                Axis::linear("t", "L/U"),
+                Axis::log("E/E₀", "1"),
+            );
+            let tg = TaylorGreen {
+                u0: 1.0,
+                length: 1.0,
+                nu: 1.0 / re,
+                rho: 1.0,
+            };
+            fig.push(Curve::reference(
+                "exact e^{2bt}",
+                (0..=20)
+                    .map(|k| {
+                        let t = t_end * k as f64 / 20.0;
+                        (t, tg.kinetic_energy_ratio(t))
+                    })
+                    .collect(),
+            ));
+            for r in sel.iter().take(7) {
+                fig.push(Curve::line(r.key.clone(), decay(r, 2)));
+            }
+            s.figures.push(fig);
+        }
+    }
+    for &(re, jitter) in &lattices {
+        let mut fig = Figure::new(
+            format!(
+                "nu_vs_resolution_re{re}_jitter{}",
+                jitter.to_string().replace('.', "p")
+            ),
+            format!("ν_eff/ν vs nx, Re = {re}, jitter {jitter}·Δx"),
+            Axis::log("nx", "1"),
+            Axis::linear("ν_eff/ν", "1"),
+        );
+        for key in &keys {
+            let pts: Vec<(f64, f64)> = rows
+                .iter()
+                .filter(|r| &r.key == key && r.p.re == re && r.p.jitter == jitter)
+                .map(|r| (r.p.nx as f64, get(r.out, "nu_ratio")))
+                .collect();
+            if !pts.is_empty() {
+                fig.push(Curve::line(key.clone(), pts));
+            }
+        }
+        let lat: Vec<(f64, f64)> = rows
+            .iter()
+            .filter(|r| r.p.method == Variant::SphMuller && r.p.re == re && r.p.jitter == jitter)
+            .map(|r| (r.p.nx as f64, get(r.out, "lattice_factor")))
+            .collect();
+        fig.push(Curve::reference("Λ (Müller, a priori)", lat));
+        s.figures.push(fig);
+    }
+    for &nx in &nxs {
+        let mut fig = Figure::new(
+            format!("nu_vs_mean_a_nx{nx}"),
+            format!("ν_eff/ν vs time-averaged mean a, nx = {nx}"),
+            Axis::linear("mean a", "1"),
+            Axis::linear("ν_eff/ν", "1"),
+        );
+        for variant in [Variant::EsphMetric, Variant::EsphIsotropic] {
+            for &(re, jitter) in &lattices {
+                let mut pts: Vec<(f64, f64, f64)> = rows
+                    .iter()
+                    .filter(|r| {
+                        r.p.method == variant && r.p.nx == nx && r.p.re == re && r.p.jitter == jitter
+                    })
+                    .map(|r| {
+                        (
+                            get(r.out, "a_mean"),
+                            get(r.out, "nu_ratio"),
+                            get(r.out, "nu_predicted"),
+                        )
+                    })
+                    .collect();
+                if pts.is_empty() {
+                    continue;
+                }
+                pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+                fig.push(Curve::line(
+                    format!("{}, Re {re}, jitter {jitter}", variant.name()),
+                    pts.iter().map(|p| (p.0, p.1)).collect(),
+                ));
+                if variant == Variant::EsphMetric {
+                    fig.push(Curve::reference(
+                        format!("predicted, Re {re}, jitter {jitter}"),
+                        pts.iter().map(|p| (p.0, p.2)).collect(),
+                    ));
+                }
+            }
+        }
+        for r in rows
+            .iter()
+            .filter(|r| r.p.method == Variant::SphMuller && r.p.nx == nx)
+        {
+            fig.push(Curve::points(
+                format!("sph_muller, Re {}, jitter {}", r.p.re, r.p.jitter),
+                vec![(1.0, get(r.out, "nu_ratio"))],
+            ));
+        }
+        s.figures.push(fig);
+    }
+    let mut fig = Figure::new(
+        "error_vs_wall_time",
+        "|ν_eff/ν − 1| vs wall time, one point per case",
+        Axis::log("wall time", "s"),
+        Axis::log("|ν_eff/ν − 1|", "1"),
+    );
+    for key in &keys {
+        fig.push(Curve::points(
+            key.clone(),
+            rows.iter()
+                .filter(|r| &r.key == key)
+                .map(|r| (get(r.out, "wall_s"), (get(r.out, "nu_ratio") - 1.0).abs()))
+                .collect(),
+        ));
+    }
+    s.figures.push(fig);
+    Ok(s)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn round_kernels_predict_the_physical_viscosity() {
+        let tg = TaylorGreen {
+            u0: 1.0,
+            length: 1.0,
+            nu: 0.01,
+            rho: 1.0,
+        };
+        let x: Vec<Vector<2>> = crate::scene::lattice(
+            &Vector::<2>::zeros(),
+            &Vector::<2>::new(1.0, 1.0),
+            0.05,
+        );
+        let v: Vec<Vector<2>> = x.iter().map(|p| tg.velocity(p, 0.0)).collect();
+        let s = sample(&tg, &x, &v, &vec![1.0; x.len()], 0.0);
+        assert!(s[0] < 1e-12);
+        assert!((s[2] / s[3] - 1.0).abs() < 1e-12);
+        // A uniform stretch: the prediction lies between b² and a².
+        let s = sample(&tg, &x, &v, &vec![1.5; x.len()], 0.0);
+        let r = s[2] / s[3];
+        assert!(r > 1.0 / 2.25 && r < 2.25, "{r}");
+    }
+
+    #[test]
+    fn interpolation_holds_the_ends() {
+        let pts = [(0.0, 1.0), (1.0, 3.0)];
+        assert_eq!(interpolate(&pts, 0.5), Some((2.0, false)));
+        assert_eq!(interpolate(&pts, 2.0), Some((3.0, true)));
+        assert_eq!(interpolate(&[], 2.0), None);
+    }
+}
