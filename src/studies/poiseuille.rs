@@ -28,7 +28,7 @@
 use super::viscous::{self, Numerics, RunLog, Variant};
 use crate::analytic::poiseuille::startup_velocity;
 use crate::math::Vector;
-use crate::method::{RunConfig, Simulation};
+use crate::method::Simulation;
 use crate::report::fmt_sig;
 use crate::report::plot::{Axis, Curve, Figure};
 use crate::scene;
@@ -193,7 +193,7 @@ fn run(label: &str, p: &Params) -> Result<CaseOutput, String> {
     let layers = (p.numerics.a_max * p.numerics.h_over_dx).ceil() as usize;
     let mut s = scene::couette::<2>(p.length_cells as f64 * dx, 1.0, dx, h, layers, 1.0, 0.0);
     s.gravity = Vector::<2>::new(force, 0.0);
-    let config = RunConfig::default();
+    let config = p.numerics.run_config();
     let b_min = if p.method.is_esph() {
         short_axis::<2>(p.numerics.a_max)
     } else {
@@ -487,7 +487,7 @@ fn summarise(input: &SummaryInput<'_>) -> Result<Summary, CaseError> {
                 continue;
             };
             let mut fig = Figure::new(
-                format!("profiles_{key}_re{}", re.to_string().replace('.', "p")),
+                format!("profiles_{key}_re{re}").replace('.', "p"),
                 format!("{key}, Re = {re}, L/Δx = {}: u/U₀ (row means) vs exact", r.p.n),
                 Axis::linear("u/U₀", "1"),
                 Axis::linear("η = y/L", "1"),

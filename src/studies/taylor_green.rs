@@ -28,7 +28,7 @@
 use super::viscous::{self, Numerics, RunLog, Variant};
 use crate::analytic::taylor_green::TaylorGreen;
 use crate::math::Vector;
-use crate::method::{RunConfig, Simulation};
+use crate::method::Simulation;
 use crate::report::fmt_sig;
 use crate::report::plot::{Axis, Curve, Figure};
 use crate::scene;
@@ -163,7 +163,7 @@ fn run(label: &str, p: &Params) -> Result<CaseOutput, String> {
         s.particles.v[i] = tg.velocity(&s.particles.x[i], 0.0);
     }
     let method = p.numerics.method(p.method, nu, p.c0_over_u * u0, p.gain);
-    let mut sim = Simulation::new(method, s, RunConfig::default()).map_err(|e| e.to_string())?;
+    let mut sim = Simulation::new(method, s, p.numerics.run_config()).map_err(|e| e.to_string())?;
     let nf = sim.particles().n_fluid();
     let ke = |sim: &Simulation<2>| {
         let pt = sim.particles();

@@ -17,6 +17,12 @@
 //! tend to 1 under refinement (the discretisation error of Quinlan, Basa & Lastiwka 2006,
 //! IJNME 66:2064): it is computed before any run and used to state tolerances.
 //!
+//! Explicit stability of the viscous term alone (forward Euler on `v̇ = ν L v`) needs
+//! `Δt ν λ_max ≤ 2` with `λ_max` the largest eigenvalue of the discrete operator on the
+//! lattice: at `h = 3Δx` (Wendland C2) `λ_max Δx² = 1.50` (Müller) and `2.86` (Morris, η =
+//! h/30), i.e. `Δt ≤ 0.148 h²/ν` and `0.078 h²/ν`. The solver's default `λ_ν = 0.125` (in
+//! support radii) is therefore unstable for Morris's form; the studies set `viscous_step`.
+//!
 //! Entry points: [`Variant`], [`Numerics`], [`Numerics::method`], [`lattice_factor`],
 //! [`RunLog`], [`status`].
 
@@ -24,8 +30,8 @@ use crate::diagnostics::{Outcome, StepDiagnostics};
 use crate::kernel::{Kernel, KernelKind, ViscosityLaplacian};
 use crate::math::Vector;
 use crate::method::{
-    Density, Eos, EsphTerms, Method, Pressure, PressureForm, SoundSpeed, SphTerms, Viscosity,
-    ViscosityMode,
+    Density, Eos, EsphTerms, Method, Pressure, PressureForm, RunConfig, SoundSpeed, SphTerms,
+    StepControl, Viscosity, ViscosityMode,
 };
 use crate::smoothing::Stretch;
 use crate::study::CaseStatus;
@@ -75,6 +81,8 @@ pub struct Numerics {
     pub morris_eta: f64,
     /// eSPH cap on `a`.
     pub a_max: f64,
+    /// Viscous step factor `λ_ν` in `Δt ≤ λ_ν (b_min h)²/ν`.
+    pub viscous_step: f64,
 }
 
 impl Numerics {
@@ -85,6 +93,12 @@ impl Numerics {
         }
         if !(self.morris_eta > 0.0 && self.morris_eta <= 0.2) {
             return Err(("morris_eta", format!("{} is outside (0, 0.2]", self.morris_eta)));
+        }
+        if !(self.viscous_step > 0.0 && self.viscous_step <= 0.125) {
+            return Err((
+                "viscous_step",
+                format!("{} is outside (0, 0.125]", self.viscous_step),
+            ));
         }
         if !(1.0..=3.0).contains(&self.a_max) {
             return Err(("a_max", format!("{} is outside [1, 3]", self.a_max)));
@@ -102,6 +116,19 @@ impl Numerics {
             ));
         }
         Ok(())
+    }
+
+    /// The run configuration: solver defaults (Adami no-slip walls, symplectic Euler,
+    /// adaptive step) with the viscous step factor `viscous_step`.
+    pub fn run_config(&self) -> RunConfig {
+        RunConfig {
+            step: StepControl::Adaptive {
+                cfl: 0.25,
+                viscous: self.viscous_step,
+                force: 0.25,
+            },
+            ..RunConfig::default()
+        }
     }
 
     /// The method for `variant` with kinematic viscosity `nu`, sound speed `c0` and eSPH
