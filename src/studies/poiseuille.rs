@@ -18,7 +18,9 @@
 //! `|1/Λ − 1| + c_wall·Δx/L`, `steady_linf_margin = linf.steady − steady_bound`. For eSPH,
 //! `metric_prediction_linf`: the distance of the steady profile from the method note's
 //! prediction for the `metric` mode, `d/dy(ν b²(y) du/dy) = −F` with the measured row-mean
-//! `b = 1/a` (for `isotropic`, `b = 1`).
+//! `b = 1/a` (for `isotropic`, `b = 1`), divided by the lattice factor `Λ` of Müller's
+//! operator at `a = 1` (the bias SPH-Müller itself carries); `metric_prediction_centre` its
+//! largest row value.
 //!
 //! The summary fits observed orders in `Δx` (`crate::study::fit::linear_fit` of log L∞ against
 //! log Δx) per method and Re, and draws profiles, error against `Δx` and error against cost.
@@ -276,7 +278,11 @@ fn run(label: &str, p: &Params) -> Result<CaseOutput, String> {
             } else {
                 vec![1.0; last_rows.len()]
             };
-            let u = metric_prediction(&a_rows);
+            let lattice_a1 = p.numerics.lattice_factor(Variant::SphMuller, None);
+            let u: Vec<f64> = metric_prediction(&a_rows)
+                .into_iter()
+                .map(|u| u / lattice_a1)
+                .collect();
             let pred_centre = u.iter().copied().fold(0.0, f64::max);
             out.metric("metric_prediction_centre", pred_centre);
             last_rows
@@ -289,9 +295,14 @@ fn run(label: &str, p: &Params) -> Result<CaseOutput, String> {
         };
         out.metric("metric_prediction_linf", pred);
     }
-    if let Some(r) = last_rows.iter().map(|r| r.0).reduce(f64::max) {
-        out.metric("centre_u_over_U0.steady", r);
-    }
+    let centre = last_rows.iter().map(|r| r.0).reduce(f64::max);
+    out.metric(
+        "centre_u_over_U0.steady",
+        match centre {
+            Some(c) if out.status == CaseStatus::Completed => c,
+            _ => f64::NAN,
+        },
+    );
     out.metric("gain", if p.method.is_esph() { gain } else { 0.0 });
     out.metric("c0_over_U0", c0 / u0);
     out.metric("n_fluid", nf as f64);
@@ -449,7 +460,7 @@ fn summarise(input: &SummaryInput<'_>) -> Result<Summary, CaseError> {
     if !esph.is_empty() {
         let _ = writeln!(
             md,
-            "\n### eSPH against the method note's viscosity prediction\n\nThe `metric` mode should converge to d/dy(ν b² du/dy) = −F: with the measured row-mean a (b = 1/a) that predicts the steady centreline below; `isotropic` predicts the parabola (centre 1). `max |u − u_pred|` is over rows, /U₀.\n\n| method | Re | L/Δx | centre u/U₀ | predicted centre | max \\|u − u_pred\\| | L∞ vs exact |\n| --- | --- | --- | --- | --- | --- | --- |"
+            "\n### eSPH against the method note's viscosity prediction\n\nThe `metric` mode should converge to d/dy(ν b² du/dy) = −F: with the measured row-mean a (b = 1/a) that predicts the steady centreline below; `isotropic` predicts the parabola. Both predictions are divided by Müller's lattice factor Λ at a = 1 (the bias SPH-Müller carries), so what remains is wall error and what the prediction misses. `max |u − u_pred|` is over rows, /U₀.\n\n| method | Re | L/Δx | centre u/U₀ | predicted centre | max \\|u − u_pred\\| | L∞ vs exact |\n| --- | --- | --- | --- | --- | --- | --- |"
         );
         for r in esph {
             let _ = writeln!(
@@ -488,7 +499,10 @@ fn summarise(input: &SummaryInput<'_>) -> Result<Summary, CaseError> {
             };
             let mut fig = Figure::new(
                 format!("profiles_{key}_re{re}").replace('.', "p"),
-                format!("{key}, Re = {re}, L/Δx = {}: u/U₀ (row means) vs exact", r.p.n),
+                format!(
+                    "{key}, Re = {re}, L/Δx = {}: u/U₀ (row means) vs exact",
+                    r.p.n
+                ),
                 Axis::linear("u/U₀", "1"),
                 Axis::linear("η = y/L", "1"),
             );

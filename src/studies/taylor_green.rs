@@ -76,10 +76,7 @@ fn params(case: &Case) -> Result<Params, InputError> {
     }
     let reach = p.numerics.a_max * p.numerics.h_over_dx * 1.25;
     if !(p.nx as f64 >= 2.0 * reach && p.nx <= 400) {
-        return bad(
-            "nx",
-            format!("{} is outside [2.5 a_max h/Δx, 400]", p.nx),
-        );
+        return bad("nx", format!("{} is outside [2.5 a_max h/Δx, 400]", p.nx));
     }
     if !(p.re > 0.0 && p.re.is_finite()) {
         return bad("re", format!("{} must be > 0", p.re));
@@ -88,7 +85,10 @@ fn params(case: &Case) -> Result<Params, InputError> {
         return bad("gain", "gain ≥ 0, jitter in [0, 0.3]".into());
     }
     if !(p.c0_over_u >= 5.0) {
-        return bad("c0_over_u", format!("{} < 5: not weakly compressible", p.c0_over_u));
+        return bad(
+            "c0_over_u",
+            format!("{} < 5: not weakly compressible", p.c0_over_u),
+        );
     }
     if !(p.t_end > 0.0 && p.sample_dt > 0.0 && p.sample_dt * 4.0 <= p.t_end) {
         return bad(
@@ -245,12 +245,17 @@ fn run(label: &str, p: &Params) -> Result<CaseOutput, String> {
     );
     out.metric(
         "l1_error",
-        end(if samples > 0 { sums[0] / sums[1] } else { f64::NAN }),
+        end(if samples > 0 {
+            sums[0] / sums[1]
+        } else {
+            f64::NAN
+        }),
     );
     if p.method.is_esph() {
-        let n = (samples * nf).max(1) as f64;
-        out.metric("nu_parallel", sums[4] / n);
-        out.metric("nu_perp", sums[5] / n);
+        let n = (samples * nf) as f64;
+        let mean = |v: f64| if samples > 0 { v / n } else { f64::NAN };
+        out.metric("nu_parallel", mean(sums[4]));
+        out.metric("nu_perp", mean(sums[5]));
         let aniso = if p.method == Variant::EsphMetric {
             sums[2] / sums[3]
         } else {
@@ -358,7 +363,11 @@ fn summarise(input: &SummaryInput<'_>) -> Result<Summary, CaseError> {
                     })
                     .map(|q| {
                         let half = 0.5 * (get(q.out, "nu_ratio_hi") - get(q.out, "nu_ratio_lo"));
-                        (get(q.out, "pair_evaluations").ln(), get(q.out, "nu_ratio"), half)
+                        (
+                            get(q.out, "pair_evaluations").ln(),
+                            get(q.out, "nu_ratio"),
+                            half,
+                        )
                     })
                     .filter(|q| q.0.is_finite() && q.1.is_finite())
                     .collect();
@@ -394,11 +403,18 @@ fn summarise(input: &SummaryInput<'_>) -> Result<Summary, CaseError> {
                         format!(
                             "{w} (SPH {}{})",
                             fmt_sig(sph_ratio, 3),
-                            if outside { ", beyond SPH's cost range: end value" } else { "" }
+                            if outside {
+                                ", beyond SPH's cost range: end value"
+                            } else {
+                                ""
+                            }
                         ),
                     )
                 }
-                _ => (f64::NAN, "no verdict: unstable or no SPH reference".to_string()),
+                _ => (
+                    f64::NAN,
+                    "no verdict: unstable or no SPH reference".to_string(),
+                ),
             };
             s.metrics.push(Metric {
                 case: format!(
@@ -430,6 +446,50 @@ fn summarise(input: &SummaryInput<'_>) -> Result<Summary, CaseError> {
             fmt_sig(get(r.out, "nu_perp"), 3),
             fmt_sig(get(r.out, "nu_predicted"), 3),
             fmt_sig(get(r.out, "pair_evaluations"), 3),
+        );
+    }
+
+    // Literal eSPH (gain 1) against SPH-Müller on the same particles.
+    for r in rows
+        .iter()
+        .filter(|r| r.p.method.is_esph() && r.p.gain == 1.0)
+    {
+        if let Some(q) = rows.iter().find(|q| {
+            q.p.method == Variant::SphMuller
+                && q.p.nx == r.p.nx
+                && q.p.re == r.p.re
+                && q.p.jitter == r.p.jitter
+        }) {
+            s.metrics.push(Metric {
+                case: format!(
+                    "group=literal;method={};re={};jitter={};nx={}",
+                    r.key, r.p.re, r.p.jitter, r.p.nx
+                ),
+                name: "literal_minus_sph".into(),
+                value: get(r.out, "nu_ratio") - get(q.out, "nu_ratio"),
+            });
+        }
+    }
+
+    // A-priori expectations that the runs contradicted (see the set-up), with the measurement.
+    let md = &mut s.markdown;
+    let _ = writeln!(
+        md,
+        "\n### A-priori expectation (reported, not checked)\n\nStated before the first run: SPH's ν_eff/ν within ±0.2 (nx = 25) / ±0.1 (nx = 50) of Λ on the regular lattice and ±0.4 / ±0.2 on the 0.1Δx-jittered one, halving with Δx beyond. The set-up says why these are no longer checks.\n\n| method | jitter | nx | ν_eff/ν − Λ | expected within | holds |\n| --- | --- | --- | --- | --- | --- |"
+    );
+    for r in rows.iter().filter(|r| !r.p.method.is_esph()) {
+        let base = if r.p.jitter > 0.0 { 0.4 } else { 0.2 };
+        let bound = base * 25.0 / r.p.nx as f64;
+        let d = get(r.out, "nu_ratio_minus_lattice");
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} | {} | ±{} | {} |",
+            r.key,
+            r.p.jitter,
+            r.p.nx,
+            fmt_sig(d, 3),
+            fmt_sig(bound, 2),
+            if d.abs() <= bound { "yes" } else { "**no**" }
         );
     }
 
@@ -553,7 +613,10 @@ fn summarise(input: &SummaryInput<'_>) -> Result<Summary, CaseError> {
                 let mut pts: Vec<(f64, f64, f64)> = rows
                     .iter()
                     .filter(|r| {
-                        r.p.method == variant && r.p.nx == nx && r.p.re == re && r.p.jitter == jitter
+                        r.p.method == variant
+                            && r.p.nx == nx
+                            && r.p.re == re
+                            && r.p.jitter == jitter
                     })
                     .map(|r| {
                         (
@@ -621,11 +684,8 @@ mod tests {
             nu: 0.01,
             rho: 1.0,
         };
-        let x: Vec<Vector<2>> = crate::scene::lattice(
-            &Vector::<2>::zeros(),
-            &Vector::<2>::new(1.0, 1.0),
-            0.05,
-        );
+        let x: Vec<Vector<2>> =
+            crate::scene::lattice(&Vector::<2>::zeros(), &Vector::<2>::new(1.0, 1.0), 0.05);
         let v: Vec<Vector<2>> = x.iter().map(|p| tg.velocity(p, 0.0)).collect();
         let s = sample(&tg, &x, &v, &vec![1.0; x.len()], 0.0);
         assert!(s[0] < 1e-12);

@@ -92,7 +92,10 @@ impl Numerics {
             return Err(("h_over_dx", format!("{} is outside [2, 5]", self.h_over_dx)));
         }
         if !(self.morris_eta > 0.0 && self.morris_eta <= 0.2) {
-            return Err(("morris_eta", format!("{} is outside (0, 0.2]", self.morris_eta)));
+            return Err((
+                "morris_eta",
+                format!("{} is outside (0, 0.2]", self.morris_eta),
+            ));
         }
         if !(self.viscous_step > 0.0 && self.viscous_step <= 0.125) {
             return Err((
@@ -198,9 +201,8 @@ pub fn lattice_factor(
         return f64::NAN;
     };
     let n = h.ceil() as i64 + 1;
-    let sites = || {
-        (-n..=n).flat_map(move |i| (-n..=n).map(move |j| Vector::<2>::new(i as f64, j as f64)))
-    };
+    let sites =
+        || (-n..=n).flat_map(move |i| (-n..=n).map(move |j| Vector::<2>::new(i as f64, j as f64)));
     let volume = 1.0 / sites().map(|x| w.value(x.norm())).sum::<f64>();
     let mut sum = 0.0;
     for x in sites() {
@@ -290,7 +292,12 @@ mod tests {
         // Long waves tend to the second moment; shorter ones are smoothed more.
         let long = lattice_factor(k, 3.0, None, Some(Vector::<2>::new(0.0, 1e-3)));
         assert!((long - muller).abs() < 1e-6);
-        let tg = lattice_factor(k, 3.0, None, Some(Vector::<2>::new(1.0, 1.0) * (2.0 * PI / 50.0)));
+        let tg = lattice_factor(
+            k,
+            3.0,
+            None,
+            Some(Vector::<2>::new(1.0, 1.0) * (2.0 * PI / 50.0)),
+        );
         assert!(tg < muller);
     }
 }
