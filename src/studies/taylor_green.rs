@@ -84,7 +84,7 @@ fn params(case: &Case) -> Result<Params, InputError> {
     if !(p.gain >= 0.0 && (0.0..=0.3).contains(&p.jitter)) {
         return bad("gain", "gain ≥ 0, jitter in [0, 0.3]".into());
     }
-    if !(p.c0_over_u >= 5.0) {
+    if p.c0_over_u.is_nan() || p.c0_over_u < 5.0 {
         return bad(
             "c0_over_u",
             format!("{} < 5: not weakly compressible", p.c0_over_u),
@@ -205,7 +205,7 @@ fn run(label: &str, p: &Params) -> Result<CaseOutput, String> {
         let t = sim.time();
         let (e, vm) = (ke(&sim) / ke0, vmax(&sim) / u0);
         series.push(label, vec![t, vm, e]);
-        if !(e > 0.0) {
+        if e.is_nan() || e <= 0.0 {
             break;
         }
         ts.push(t);
