@@ -7,7 +7,9 @@
 //!
 //! Entry points: [`registry`], [`find`].
 
+pub mod compressibility;
 pub mod gradient_accuracy;
+pub mod hydrostatic;
 pub mod kernel_normalisation;
 pub mod poiseuille;
 pub mod surface;
@@ -21,6 +23,8 @@ pub static REGISTRY: &[&dyn Study] = &[
     &kernel_normalisation::KernelNormalisation,
     &gradient_accuracy::GradientAccuracy,
     &surface::SurfaceStudy,
+    &hydrostatic::Hydrostatic,
+    &compressibility::Compressibility,
     &poiseuille::Poiseuille,
     &taylor_green::TaylorGreenStudy,
 ];
