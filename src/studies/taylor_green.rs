@@ -559,7 +559,7 @@ fn summarise(input: &SummaryInput<'_>) -> Result<Summary, CaseError> {
                 rho: 1.0,
             };
             fig.push(Curve::reference(
-                "exact e^{2bt}",
+                "exact exp(2bt)",
                 (0..=20)
                     .map(|k| {
                         let t = t_end * k as f64 / 20.0;
