@@ -576,6 +576,14 @@ fn summarise(input: &SummaryInput<'_>) -> Result<Summary, CaseError> {
                 .collect(),
         ));
     }
+    let unstable: Vec<(f64, f64)> = rows
+        .iter()
+        .filter(|r| r.out.status != CaseStatus::Completed)
+        .map(|r| (get(r.out, "wall_s"), 1.0))
+        .collect();
+    if !unstable.is_empty() {
+        fig.push(Curve::points("unstable (drawn at 1)", unstable));
+    }
     s.figures.push(fig);
     Ok(s)
 }

@@ -642,6 +642,14 @@ fn summarise(input: &SummaryInput<'_>) -> Result<Summary, CaseError> {
                 }
             }
         }
+        let unstable: Vec<(f64, f64)> = rows
+            .iter()
+            .filter(|r| r.p.nx == nx && r.out.status != CaseStatus::Completed)
+            .map(|r| (get(r.out, "a_mean"), 0.0))
+            .collect();
+        if !unstable.is_empty() {
+            fig.push(Curve::points("unstable (drawn at 0)", unstable));
+        }
         for r in rows
             .iter()
             .filter(|r| r.p.method == Variant::SphMuller && r.p.nx == nx)
@@ -667,6 +675,14 @@ fn summarise(input: &SummaryInput<'_>) -> Result<Summary, CaseError> {
                 .map(|r| (get(r.out, "wall_s"), (get(r.out, "nu_ratio") - 1.0).abs()))
                 .collect(),
         ));
+    }
+    let unstable: Vec<(f64, f64)> = rows
+        .iter()
+        .filter(|r| r.out.status != CaseStatus::Completed)
+        .map(|r| (get(r.out, "wall_s"), 10.0))
+        .collect();
+    if !unstable.is_empty() {
+        fig.push(Curve::points("unstable (drawn at 10)", unstable));
     }
     s.figures.push(fig);
     Ok(s)
