@@ -10,6 +10,7 @@
 //! Per case: `ke_over_exact`, `vmax_over_exact` at the end (`E/E₀` over `e^{2bt}`, `max|v|/U`
 //! over `e^{bt}`), `nu_ratio` = `ν_eff/ν` from the least-squares slope `s` of `ln(E/E₀)`
 //! against `t` over the samples (`ν_eff/ν = s/(2b)`) with its interval `nu_ratio_lo/hi`,
+//! `decay_rate_rel_err` = `|ν_eff/ν − 1|` (the relative error of the fitted decay rate),
 //! `l1_error` (time-averaged `Σ|v − v_exact| / Σ|v_exact|` at the particles), the a-priori
 //! lattice factor `lattice_factor` = `Λ(k)` of the viscous operator for the vortex's wave
 //! vector `k = 2π(1, 1)` ([`viscous::lattice_factor`]), and for eSPH the method note's
@@ -225,6 +226,7 @@ fn run(label: &str, p: &Params) -> Result<CaseOutput, String> {
         _ => (f64::NAN, f64::NAN, f64::NAN),
     };
     out.metric("nu_ratio", r);
+    out.metric("decay_rate_rel_err", (r - 1.0).abs());
     out.metric("nu_ratio_lo", lo);
     out.metric("nu_ratio_hi", hi);
     let lattice = p.numerics.lattice_factor(
