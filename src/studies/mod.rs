@@ -14,7 +14,10 @@ mod free_surface;
 pub mod gradient_accuracy;
 pub mod hydrostatic;
 pub mod kernel_normalisation;
+pub mod poiseuille;
 pub mod surface;
+pub mod taylor_green;
+pub mod viscous;
 
 use crate::study::Study;
 
@@ -27,6 +30,8 @@ pub static REGISTRY: &[&dyn Study] = &[
     &colliding_columns::CollidingColumns,
     &hydrostatic::Hydrostatic,
     &compressibility::Compressibility,
+    &poiseuille::Poiseuille,
+    &taylor_green::TaylorGreenStudy,
 ];
 
 /// Every registered study.
