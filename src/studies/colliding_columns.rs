@@ -400,7 +400,7 @@ impl Study for CollidingColumns {
         let mut md = String::new();
         let _ = writeln!(
             md,
-            "Ritter's dry-bed front moves at ξ = x/(t·sqrt(g h₀)) = {front_speed_xi} (first dry point of `ritter_dry_bed_dambreak_similarity.csv`), i.e. 2·sqrt(g h₀); real fronts are slower.\n\n| case | status | front speed / Ritter | / Martin & Moyce | jet peak / h₀ | droplets (max) | droplets (end) | symmetry error mean [Δx] | max [Δx] | energy lost | bulk compression | mean a (max) | max a | wall s |\n| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"
+            "Ritter's dry-bed front moves at ξ = x/(t·sqrt(g h₀)) = {front_speed_xi} (first dry point of `ritter_dry_bed_dambreak_similarity.csv`), i.e. 2·sqrt(g h₀); real fronts are slower.\n\n| case | status | front speed / Ritter | / Martin & Moyce | jet peak / h₀ | droplets (max) | droplets (end) | symmetry error mean [Δx] | max [Δx] | energy lost | bulk compression | mean a (max) | max a | wall s |\n| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"
         );
         for (case, out) in input.cases.iter().zip(input.outputs) {
             let p = decode(case).map_err(|e| err(e.to_string()))?;
@@ -414,9 +414,10 @@ impl Study for CollidingColumns {
             };
             let _ = writeln!(
                 md,
-                "| `{}` | {status} | {:.3} | {:.3} | {} | {} | {:.3} | {:.2} | {:.3} | {:.4} | {:.4} | {:.3} | {:.1} |",
+                "| `{}` | {status} | {:.3} | {:.3} | {:.3} | {} | {} | {:.3} | {:.2} | {:.3} | {:.4} | {:.4} | {:.3} | {:.1} |",
                 case.label,
                 g("front_speed_over_ritter"),
+                g("front_speed_over_martin_moyce"),
                 g("jet_peak_over_h0"),
                 g("droplets_max"),
                 g("droplets_end"),
