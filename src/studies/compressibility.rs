@@ -29,8 +29,7 @@ use crate::scene::dam_break;
 use crate::smoothing::Stretch;
 use crate::study::fit::linear_fit;
 use crate::study::{
-    Case, CaseError, CaseOutput, CaseStatus, InputError, Metric, Progress, Study, Summary,
-    SummaryInput,
+    Case, CaseError, CaseOutput, CaseStatus, InputError, Progress, Study, Summary, SummaryInput,
 };
 use serde::Deserialize;
 use std::fmt::Write;
@@ -283,21 +282,8 @@ impl Study for Compressibility {
                 match fit {
                     Some(f) if pts.len() >= 2 => {
                         let case = format!("method={l};metric={metric}");
-                        for (name, v) in [
-                            ("exponent", f.slope),
-                            ("exponent_lo", f.slope_lo),
-                            ("exponent_hi", f.slope_hi),
-                        ] {
-                            s.metrics.push(Metric {
-                                case: case.clone(),
-                                name: name.into(),
-                                value: v,
-                            });
-                        }
-                        cells.push(format!(
-                            "{:.2} [{:.2}, {:.2}]",
-                            f.slope, f.slope_lo, f.slope_hi
-                        ));
+                        s.metrics.extend(f.slope_metrics(&case, "exponent"));
+                        cells.push(f.slope_cell());
                     }
                     _ => cells.push("—".into()),
                 }

@@ -322,21 +322,8 @@ impl Study for GradientAccuracy {
                         Some(f) if pts.len() == sel.len() => {
                             let case =
                                 format!("group=convergence;a={a};estimator={est};field={fname}");
-                            for (name, v) in [
-                                ("order", f.slope),
-                                ("order_lo", f.slope_lo),
-                                ("order_hi", f.slope_hi),
-                            ] {
-                                s.metrics.push(Metric {
-                                    case: case.clone(),
-                                    name: name.into(),
-                                    value: v,
-                                });
-                            }
-                            cells.push(format!(
-                                "{:.2} [{:.2}, {:.2}]",
-                                f.slope, f.slope_lo, f.slope_hi
-                            ));
+                            s.metrics.extend(f.slope_metrics(&case, "order"));
+                            cells.push(f.slope_cell());
                         }
                         _ => cells.push("—".into()),
                     }

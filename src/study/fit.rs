@@ -5,8 +5,11 @@
 //!   the textbook ordinary-least-squares interval (e.g. Montgomery & Runger, *Applied
 //!   Statistics and Probability for Engineers*, §11.4). An observed convergence order is the
 //!   slope of `log(error)` against `log(Δx)`.
+//! - [`LinearFit::slope_metrics`], [`LinearFit::slope_cell`]: the fitted slope as derived
+//!   metrics and as a table cell.
 //! - [`mean_ci`]: sample mean with its Student-t confidence interval (seeded repetitions).
 
+use super::Metric;
 use faer::Mat;
 use faer::linalg::solvers::SolveLstsq;
 use statrs::distribution::{ContinuousCDF, StudentsT};
@@ -24,6 +27,31 @@ pub struct LinearFit {
     pub slope_hi: f64,
     /// Number of points.
     pub n: usize,
+}
+
+impl LinearFit {
+    /// The slope and its interval as the derived metrics `<name>`, `<name>_lo`, `<name>_hi`
+    /// of `case` (e.g. an observed order or an exponent).
+    pub fn slope_metrics(&self, case: &str, name: &str) -> [Metric; 3] {
+        [
+            ("", self.slope),
+            ("_lo", self.slope_lo),
+            ("_hi", self.slope_hi),
+        ]
+        .map(|(suffix, value)| Metric {
+            case: case.to_string(),
+            name: format!("{name}{suffix}"),
+            value,
+        })
+    }
+
+    /// `slope [lo, hi]` with two decimals, for report tables.
+    pub fn slope_cell(&self) -> String {
+        format!(
+            "{:.2} [{:.2}, {:.2}]",
+            self.slope, self.slope_lo, self.slope_hi
+        )
+    }
 }
 
 /// Two-sided Student-t quantile `t_{1−(1−level)/2, dof}`.
