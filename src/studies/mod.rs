@@ -15,6 +15,7 @@ pub mod gradient_accuracy;
 pub mod hydrostatic;
 pub mod kernel_normalisation;
 pub mod poiseuille;
+pub mod stability;
 pub mod surface;
 pub mod taylor_green;
 pub mod viscous;
@@ -32,6 +33,7 @@ pub static REGISTRY: &[&dyn Study] = &[
     &compressibility::Compressibility,
     &poiseuille::Poiseuille,
     &taylor_green::TaylorGreenStudy,
+    &stability::Stability,
 ];
 
 /// Every registered study.
