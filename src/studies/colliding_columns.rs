@@ -83,9 +83,7 @@ impl Params {
 fn decode(case: &Case) -> Result<Params, InputError> {
     reject_method_eos(case)?;
     let p: Params = case.decode()?;
-    let bad = |key: &str, msg: String| {
-        InputError::key(&case.file, key, format!("case {}: {msg}", case.label))
-    };
+    let bad = |key: &str, msg: String| case.invalid(key, msg);
     check_setup(
         case,
         &Setup {
@@ -100,14 +98,11 @@ fn decode(case: &Case) -> Result<Params, InputError> {
             variant: &p.variant,
             methods: &p.methods,
         },
-        &[
-            ("parameters.t_end", p.t_end),
-            ("parameters.sample_dt", p.sample_dt),
-        ],
+        &[("t_end", p.t_end), ("sample_dt", p.sample_dt)],
     )?;
     if p.tank.length < 3.0 * p.column.width {
         return Err(bad(
-            "parameters.tank.length",
+            "tank.length",
             format!(
                 "must be at least three column widths ({}), got {}",
                 3.0 * p.column.width,
@@ -120,7 +115,7 @@ fn decode(case: &Case) -> Result<Params, InputError> {
         && p.front_fit_to * p.column.width < 0.5 * p.tank.length)
     {
         return Err(bad(
-            "parameters.front_fit_to",
+            "front_fit_to",
             "the fit window must satisfy 1 ≤ from < to and end before the tank centre".into(),
         ));
     }

@@ -58,13 +58,7 @@ struct Params {
 
 fn params(case: &Case) -> Result<Params, InputError> {
     let p: Params = case.decode()?;
-    let bad = |key: &str, msg: String| {
-        Err(InputError::key(
-            &case.file,
-            format!("parameters.{key}"),
-            format!("case {}: {msg}", case.label),
-        ))
-    };
+    let bad = |key: &str, msg: String| Err(case.invalid(key, msg));
     if p.method != "sph" && p.method != "esph" {
         return bad("method", format!("`{}`: use `sph` or `esph`", p.method));
     }

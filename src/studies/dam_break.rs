@@ -103,10 +103,6 @@ impl Params {
     }
 }
 
-fn bad(case: &Case, key: &str, msg: String) -> InputError {
-    InputError::key(&case.file, key, format!("case {}: {msg}", case.label))
-}
-
 fn decode(case: &Case) -> Result<Params, InputError> {
     reject_method_eos(case)?;
     let p: Params = case.decode()?;
@@ -125,14 +121,13 @@ fn decode(case: &Case) -> Result<Params, InputError> {
             methods: &p.methods,
         },
         &[
-            ("parameters.t_end_front_scale", p.t_end_front_scale),
-            ("parameters.sample_dt_front_scale", p.sample_dt_front_scale),
+            ("t_end_front_scale", p.t_end_front_scale),
+            ("sample_dt_front_scale", p.sample_dt_front_scale),
         ],
     )?;
     if p.tank.length <= p.column.width {
-        return Err(bad(
-            case,
-            "parameters.tank.length",
+        return Err(case.invalid(
+            "tank.length",
             format!(
                 "must exceed the column width {}, got {}",
                 p.column.width, p.tank.length
@@ -140,9 +135,8 @@ fn decode(case: &Case) -> Result<Params, InputError> {
         ));
     }
     if !(0.0..=0.2).contains(&p.max_shift_front_scale) {
-        return Err(bad(
-            case,
-            "parameters.max_shift_front_scale",
+        return Err(case.invalid(
+            "max_shift_front_scale",
             format!("must be in [0, 0.2], got {}", p.max_shift_front_scale),
         ));
     }

@@ -253,13 +253,9 @@ pub fn reject_method_eos(case: &Case) -> Result<(), InputError> {
     if let Some(toml::Value::Table(methods)) = case.params.get("methods") {
         for (name, table) in methods {
             if table.get("eos").is_some() {
-                return Err(InputError::key(
-                    &case.file,
-                    format!("parameters.methods.{name}.eos"),
-                    format!(
-                        "case {}: this study sets the EOS (Tait, c₀ = mach_factor·sqrt(2gH)); remove `eos`",
-                        case.label
-                    ),
+                return Err(case.invalid(
+                    &format!("methods.{name}.eos"),
+                    "this study sets the EOS (Tait, c₀ = mach_factor·sqrt(2gH)); remove `eos`",
                 ));
             }
         }
@@ -364,20 +360,18 @@ pub struct Setup<'a> {
     pub methods: &'a BTreeMap<String, Method>,
 }
 
-/// Checks the shared set-up and `positive` (key, value) pairs of the study's own; errors name
-/// the file, the key and the allowed range.
+/// Checks the shared set-up and `positive` (key under `parameters`, value) pairs of the
+/// study's own; errors name the file, the key and the allowed range.
 pub fn check_setup(case: &Case, s: &Setup<'_>, positive: &[(&str, f64)]) -> Result<(), InputError> {
-    let bad = |key: &str, msg: String| {
-        InputError::key(&case.file, key, format!("case {}: {msg}", case.label))
-    };
+    let bad = |key: &str, msg: String| case.invalid(key, msg);
     let shared = [
-        ("parameters.column.width", s.column.width),
-        ("parameters.column.height", s.column.height),
-        ("parameters.resolution", s.resolution),
-        ("parameters.support_over_dx", s.support_over_dx),
-        ("parameters.mach_factor", s.mach_factor),
-        ("parameters.g", s.g),
-        ("parameters.rho0", s.rho0),
+        ("column.width", s.column.width),
+        ("column.height", s.column.height),
+        ("resolution", s.resolution),
+        ("support_over_dx", s.support_over_dx),
+        ("mach_factor", s.mach_factor),
+        ("g", s.g),
+        ("rho0", s.rho0),
     ];
     for &(key, v) in shared.iter().chain(positive) {
         if !(v.is_finite() && v > 0.0) {
@@ -386,7 +380,7 @@ pub fn check_setup(case: &Case, s: &Setup<'_>, positive: &[(&str, f64)]) -> Resu
     }
     if s.tank.height <= s.column.height {
         return Err(bad(
-            "parameters.tank.height",
+            "tank.height",
             format!(
                 "must exceed the column height {}, got {}",
                 s.column.height, s.tank.height
@@ -395,7 +389,7 @@ pub fn check_setup(case: &Case, s: &Setup<'_>, positive: &[(&str, f64)]) -> Resu
     }
     if !s.methods.contains_key(s.variant) {
         return Err(bad(
-            "parameters.variant",
+            "variant",
             format!(
                 "`{}` is not a table of [parameters.methods] (has: {:?})",
                 s.variant,
@@ -405,7 +399,7 @@ pub fn check_setup(case: &Case, s: &Setup<'_>, positive: &[(&str, f64)]) -> Resu
     }
     if (s.wall_layers as f64) < s.support_over_dx {
         return Err(bad(
-            "parameters.wall_layers",
+            "wall_layers",
             format!(
                 "must be ≥ support_over_dx = {} for full wall support",
                 s.support_over_dx

@@ -61,13 +61,7 @@ struct Params {
 
 fn params(case: &Case) -> Result<Params, InputError> {
     let p: Params = case.decode()?;
-    let bad = |key: &str, msg: String| {
-        Err(InputError::key(
-            &case.file,
-            format!("parameters.{key}"),
-            format!("case {}: {msg}", case.label),
-        ))
-    };
+    let bad = |key: &str, msg: String| Err(case.invalid(key, msg));
     let n = 1.0 / p.dx;
     if !(p.dx > 0.0 && (n - n.round()).abs() < 1e-9 && (4.0..=1024.0).contains(&n)) {
         return bad(

@@ -93,13 +93,7 @@ const H: f64 = 0.7;
 
 fn params(case: &Case) -> Result<Params, InputError> {
     let p: Params = case.decode()?;
-    let bad = |key: &str, msg: String| {
-        Err(InputError::key(
-            &case.file,
-            format!("parameters.{key}"),
-            format!("case {}: {msg}", case.label),
-        ))
-    };
+    let bad = |key: &str, msg: String| Err(case.invalid(key, msg));
     if !(1..=3).contains(&p.dim) {
         return bad(
             "dim",

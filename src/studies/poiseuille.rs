@@ -66,13 +66,7 @@ struct Params {
 
 fn params(case: &Case) -> Result<Params, InputError> {
     let p: Params = case.decode()?;
-    let bad = |key: &str, msg: String| {
-        Err(InputError::key(
-            &case.file,
-            format!("parameters.{key}"),
-            format!("case {}: {msg}", case.label),
-        ))
-    };
+    let bad = |key: &str, msg: String| Err(case.invalid(key, msg));
     if let Err((k, m)) = p.numerics.check() {
         return bad(&format!("numerics.{k}"), m);
     }

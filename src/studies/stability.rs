@@ -119,13 +119,7 @@ impl Params {
 
 fn decode(case: &Case) -> Result<Params, InputError> {
     let p: Params = case.decode()?;
-    let bad = |key: &str, msg: String| {
-        InputError::key(
-            &case.file,
-            format!("parameters.{key}"),
-            format!("case {}: {msg}", case.label),
-        )
-    };
+    let bad = |key: &str, msg: String| case.invalid(key, msg);
     if p.method != "sph" && p.method != "esph" {
         return Err(bad(
             "method",

@@ -155,75 +155,59 @@ fn positive(case: &Case, key: &str, v: f64) -> Result<(), InputError> {
     if v.is_finite() && v > 0.0 {
         Ok(())
     } else {
-        Err(InputError::key(
-            &case.file,
-            key,
-            format!("case {}: must be > 0, got {v}", case.label),
-        ))
+        Err(case.invalid(key, format!("must be > 0, got {v}")))
     }
 }
 
 fn decode(case: &Case) -> Result<Params, InputError> {
     let p: Params = case.decode()?;
     let shape = p.test_shape().ok_or_else(|| {
-        InputError::key(
-            &case.file,
-            "parameters.shape",
+        case.invalid(
+            "shape",
             format!(
-                "case {}: `{}` is not a shape (allowed: disc, rounded_square, sphere, sheet)",
-                case.label, p.shape
+                "`{}` is not a shape (allowed: disc, rounded_square, sphere, sheet)",
+                p.shape
             ),
         )
     })?;
     p.surface_kernel(shape.dimension()).ok_or_else(|| {
-        InputError::key(
-            &case.file,
-            "parameters.kernel_shape",
+        case.invalid(
+            "kernel_shape",
             format!(
-                "case {}: `{}` is not a kernel shape (allowed: isotropic, velocity_ellipsoid, yu_turk_2013)",
-                case.label, p.kernel_shape
+                "`{}` is not a kernel shape (allowed: isotropic, velocity_ellipsoid, yu_turk_2013)",
+                p.kernel_shape
             ),
         )
     })?;
-    positive(case, "parameters.dx", p.dx)?;
-    positive(case, "parameters.support_over_dx", p.support_over_dx)?;
-    positive(case, "parameters.grid_over_dx", p.grid_over_dx)?;
-    positive(case, "parameters.beta", p.beta)?;
+    positive(case, "dx", p.dx)?;
+    positive(case, "support_over_dx", p.support_over_dx)?;
+    positive(case, "grid_over_dx", p.grid_over_dx)?;
+    positive(case, "beta", p.beta)?;
     if !(0.0..0.5).contains(&p.jitter) {
-        return Err(InputError::key(
-            &case.file,
-            "parameters.jitter",
-            format!("case {}: must be in [0, 0.5), got {}", case.label, p.jitter),
-        ));
+        return Err(case.invalid("jitter", format!("must be in [0, 0.5), got {}", p.jitter)));
     }
     if !(p.ellipsoid.a >= 1.0 && p.ellipsoid.a <= p.ellipsoid.a_max) {
-        return Err(InputError::key(
-            &case.file,
-            "parameters.ellipsoid.a",
+        return Err(case.invalid(
+            "ellipsoid.a",
             format!(
-                "case {}: must be in [1, a_max = {}], got {}",
-                case.label, p.ellipsoid.a_max, p.ellipsoid.a
+                "must be in [1, a_max = {}], got {}",
+                p.ellipsoid.a_max, p.ellipsoid.a
             ),
         ));
     }
     if p.iterations.is_empty() || p.iterations.windows(2).any(|w| w[0] >= w[1]) {
-        return Err(InputError::key(
-            &case.file,
-            "parameters.iterations",
+        return Err(case.invalid(
+            "iterations",
             format!(
-                "case {}: must be a non-empty increasing list, got {:?}",
-                case.label, p.iterations
+                "must be a non-empty increasing list, got {:?}",
+                p.iterations
             ),
         ));
     }
     if !(0.0..1.0).contains(&p.iso_level) {
-        return Err(InputError::key(
-            &case.file,
-            "parameters.iso_level",
-            format!(
-                "case {}: must be in (0, 1), got {}",
-                case.label, p.iso_level
-            ),
+        return Err(case.invalid(
+            "iso_level",
+            format!("must be in (0, 1), got {}", p.iso_level),
         ));
     }
     Ok(p)

@@ -117,6 +117,16 @@ pub struct Case {
 }
 
 impl Case {
+    /// A bad value of the parameter `parameters.<key>` in this case: the error names the file,
+    /// the key and the case, and `msg` says what is allowed.
+    pub fn invalid(&self, key: &str, msg: impl fmt::Display) -> InputError {
+        InputError::key(
+            &self.file,
+            format!("parameters.{key}"),
+            format!("case {}: {msg}", self.label),
+        )
+    }
+
     /// Decodes the parameter table into a study's parameter struct (which should use
     /// `#[serde(deny_unknown_fields)]`). Errors name the file, the case and the key.
     pub fn decode<T: DeserializeOwned>(&self) -> Result<T, InputError> {
