@@ -54,4 +54,5 @@ pub mod studies;
 pub mod study;
 pub mod summary;
 pub mod surface;
+pub mod vorticity;
 pub mod vtk;

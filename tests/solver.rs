@@ -1,6 +1,7 @@
 //! Solver physics and engineering checks: hydrostatic tank (pressure profile and rest),
-//! dam-break front against Martin & Moyce 1952, SPH = eSPH(a ≡ 1) bit for bit, thread-count
-//! independence, conservation, Couette flow with a moving wall, failure as a result.
+//! the force on the walls against the momentum balance, dam-break front against Martin & Moyce
+//! 1952, SPH = eSPH(a ≡ 1) bit for bit, thread-count independence, conservation, Couette flow
+//! with a moving wall, a sponge driving a periodic channel, failure as a result.
 
 use esph::diagnostics::{Instability, Outcome};
 use esph::kernel::KernelKind;
@@ -111,6 +112,35 @@ fn hydrostatic_check(integrator: Integrator) {
         d.compression_max > 0.005 && d.compression_max < 0.02,
         "{d:?}"
     );
+}
+
+/// The force on the walls is the reaction to the wall part of the fluid's acceleration. With
+/// momentum-conserving fluid–fluid terms (Monaghan's pressure form and viscosity) the fluid's
+/// momentum change per step is `Δt(M g − F_walls)` exactly, so `F_walls = M g − ΔP/Δt` to
+/// round-off at every step, and at rest it carries the fluid's weight.
+#[test]
+fn wall_force_is_weight_minus_momentum_change() {
+    let (mut sim, _, g) = hydrostatic(PressureForm::Monaghan1992, Integrator::SymplecticEuler);
+    assert!(sim.run(1.5, 100_000, |_, _| {}).is_completed());
+    let mass: f64 = {
+        let p = sim.particles();
+        p.m[..p.n_fluid()].iter().sum()
+    };
+    let weight = Vector::<2>::new(0.0, -mass * g);
+    for _ in 0..50 {
+        let before = sim.diagnostics().momentum;
+        let d = sim.step().unwrap();
+        let dp = Vector::<2>::new(d.momentum[0] - before[0], d.momentum[1] - before[1]);
+        let expected = weight - dp / d.dt;
+        let f = sim.wall_force();
+        assert!(
+            (f - expected).norm() < 1e-9 * mass * g,
+            "F = {f:?}, M g − ΔP/Δt = {expected:?}"
+        );
+        // At rest the walls carry the weight (residual sloshing is a few per cent of it).
+        assert!((f[1] + mass * g).abs() < 0.05 * mass * g, "{f:?}");
+        assert!(f[0].abs() < 0.01 * mass * g, "{f:?}");
+    }
 }
 
 /// Müller et al. 2003's mean-pressure form `Σ m_j (p_i + p_j)/(2ρ_j) ∇W` estimates ∇p/2 in
@@ -340,6 +370,56 @@ fn momentum_is_conserved_by_symmetric_rules_and_not_by_own() {
     assert!(net(PairRule::Average) < 1e-12);
     assert!(net(PairRule::PerTerm) < 1e-12);
     assert!(net(PairRule::Own) > 1e-6);
+}
+
+/// A periodic box at rest with a sponge zone: the zone is the only source of momentum, so
+/// the whole box must come up to the sponge's speed (the periodic channel's mass flux), and
+/// the transverse pulse must leave no transverse drift once it has ended.
+#[test]
+fn sponge_drives_a_periodic_box_to_its_speed() {
+    let (u, dx) = (1.0, 0.05);
+    let mut s = scene::periodic_box::<2>(&Vector::<2>::new(2.0, 0.5), dx, 3.0 * dx, 1.0, 0.0, 0);
+    s.sponge = Some(Sponge {
+        start: 0.0,
+        length: 0.5,
+        period: 2.0,
+        speed: u,
+        tau: 0.05,
+        pulse: 0.2,
+        pulse_time: 0.5,
+    });
+    let terms = SphTerms {
+        eos: Eos::Linear {
+            sound: SoundSpeed::Given { c0: 20.0 * u },
+            clamp_negative: false,
+        },
+        pressure: Pressure {
+            form: PressureForm::Monaghan1992,
+            kernel: KernelKind::WendlandC2,
+        },
+        density: Density::Summation {
+            kernel: KernelKind::WendlandC2,
+        },
+        viscosity: Viscosity::Muller2003 { nu: 0.01 },
+    };
+    let mut sim = Simulation::new(Method::Sph(terms), s, RunConfig::default()).unwrap();
+    let mut peak_vy: f64 = 0.0;
+    let out = sim.run(6.0, 1_000_000, |p, d| {
+        if d.t < 0.5 {
+            let m: f64 = p.m[..p.n_fluid()].iter().sum();
+            peak_vy = peak_vy.max(d.momentum[1].abs() / m);
+        }
+    });
+    assert!(out.is_completed(), "{out:?}");
+    let p = sim.particles();
+    let m: f64 = p.m[..p.n_fluid()].iter().sum();
+    let d = sim.diagnostics();
+    // The box is driven only through the zone (a quarter of it, τ = 0.05): the mean speed
+    // approaches U with the box's spin-up time; by t = 6 the residue is below 1 %.
+    assert!((d.momentum[0] / m - u).abs() < 0.01 * u, "{d:?}");
+    // The pulse did push sideways (the sponge acts), and left no drift.
+    assert!(peak_vy > 0.01 * u, "{peak_vy}");
+    assert!((d.momentum[1] / m).abs() < 0.01 * u, "{d:?}");
 }
 
 #[test]

@@ -26,13 +26,15 @@
 //!
 //! Entry points: [`Method`], [`RunConfig`], [`Simulation`] (run-time dispatch over the
 //! shape), [`Solver`] (the generic engine), and the term modules [`eos`], [`viscosity`],
-//! [`boundary`] (Adami, Hu & Adams 2012 walls) and [`integrator`].
+//! [`boundary`] (Adami, Hu & Adams 2012 walls), [`sponge`] (velocity relaxation of periodic
+//! channels) and [`integrator`].
 
 pub mod boundary;
 pub mod eos;
 pub mod integrator;
 mod shape;
 mod solver;
+pub mod sponge;
 pub mod viscosity;
 
 pub use boundary::WallCondition;
@@ -40,6 +42,7 @@ pub use eos::{Eos, EquationOfState, SoundSpeed};
 pub use integrator::{Integrator, StepControl};
 pub use shape::SolverShape;
 pub use solver::{PassTimes, Simulation, Solver, SolverError};
+pub use sponge::Sponge;
 pub use viscosity::{MORRIS_ETA, Viscosity, ViscosityMode};
 
 use crate::kernel::KernelKind;

@@ -17,6 +17,7 @@
 
 use super::boundary::{WallCondition, WallSums};
 use super::shape::SolverShape;
+use super::sponge::Sponge;
 use super::viscosity::{self, Viscosity, ViscosityMode};
 use super::{Density, EquationOfState, Integrator, Method, PressureForm, RunConfig, StepControl};
 use crate::diagnostics::{Instability, Outcome, StepDiagnostics};
@@ -137,6 +138,7 @@ pub struct Solver<const D: usize, S: SolverShape<D>> {
     domain: Domain<D>,
     walls_at: Option<WallBox<D>>,
     gravity: Vector<D>,
+    sponge: Option<Sponge<D>>,
     h: f64,
     dx: f64,
     method: Method,
@@ -164,6 +166,8 @@ pub struct Solver<const D: usize, S: SolverShape<D>> {
     /// `m/ρ` per source.
     vol: Vec<f64>,
     wall_v: Vec<Vector<D>>,
+    /// Per chunk of fluid particles: the force they exert on the walls (last evaluation).
+    wall_force_chunks: Vec<Vector<D>>,
     partials: Vec<Partial>,
     scratch: PermuteScratch<D>,
     order: Vec<u32>,
@@ -240,6 +244,7 @@ impl<const D: usize, S: SolverShape<D>> Solver<D, S> {
             domain: scene.domain,
             walls_at: scene.walls_at,
             gravity: scene.gravity,
+            sponge: scene.sponge,
             h,
             dx: scene.dx,
             method,
@@ -264,6 +269,7 @@ impl<const D: usize, S: SolverShape<D>> Solver<D, S> {
             coef: vec![0.0; ns],
             vol: vec![0.0; ns],
             wall_v: particles.v[nf..particles.n_sources()].to_vec(),
+            wall_force_chunks: vec![Vector::<D>::zeros(); nf.div_ceil(CHUNK)],
             partials: vec![Partial::default(); nf.div_ceil(CHUNK)],
             scratch: PermuteScratch::default(),
             order: Vec::new(),
@@ -316,6 +322,16 @@ impl<const D: usize, S: SolverShape<D>> Solver<D, S> {
         &self.last
     }
 
+    /// The force the fluid exerts on all wall particles at the last force evaluation,
+    /// `F = −Σ_f m_f a_f^walls` (pressure and viscous parts of the fluid's acceleration due
+    /// to wall neighbours; by action and reaction the force on the walls). Summed in chunk
+    /// order, so it does not depend on the thread count.
+    pub fn wall_force(&self) -> Vector<D> {
+        self.wall_force_chunks
+            .iter()
+            .fold(Vector::<D>::zeros(), |acc, f| acc + f)
+    }
+
     /// Time per pass so far.
     pub fn times(&self) -> &PassTimes {
         &self.times
@@ -335,6 +351,7 @@ impl<const D: usize, S: SolverShape<D>> Solver<D, S> {
             + self.shapes.capacity() * std::mem::size_of::<S>()
             + (self.acc.capacity() + self.wall_v.capacity()) * v
             + self.drho.capacity() * 8
+            + self.wall_force_chunks.capacity() * v
             + self.partials.capacity() * std::mem::size_of::<Partial>()
             + self.order.capacity() * 4
     }
@@ -372,18 +389,15 @@ impl<const D: usize, S: SolverShape<D>> Solver<D, S> {
         }
         match self.config.integrator {
             Integrator::SymplecticEuler => {
-                let g = self.gravity_at(self.t);
-                self.evaluate(dt, &g)?;
+                self.evaluate(dt, self.t)?;
                 self.integrate(dt, 1.0, true);
             }
             Integrator::Leapfrog => {
                 if !self.have_acc {
-                    let g = self.gravity_at(self.t);
-                    self.evaluate(dt, &g)?;
+                    self.evaluate(dt, self.t)?;
                 }
-                let g = self.gravity_at(self.t + dt);
                 self.integrate(dt, 0.5, true);
-                self.evaluate(dt, &g)?;
+                self.evaluate(dt, self.t + dt)?;
                 self.integrate(dt, 0.5, false);
             }
         }
@@ -445,8 +459,9 @@ impl<const D: usize, S: SolverShape<D>> Solver<D, S> {
         self.times.reorder += start.elapsed();
     }
 
-    /// Shapes, neighbours, density, walls and forces for the current state.
-    fn evaluate(&mut self, dt: f64, g: &Vector<D>) -> Result<(), Instability> {
+    /// Shapes, neighbours, density, walls and forces for the current state at time `t`.
+    fn evaluate(&mut self, dt: f64, t: f64) -> Result<(), Instability> {
+        let g = &self.gravity_at(t);
         let nf = self.particles.n_fluid();
         let ns = self.particles.n_sources();
 
@@ -497,21 +512,24 @@ impl<const D: usize, S: SolverShape<D>> Solver<D, S> {
         // The paper's kernels (and Wendland C2) get compiled passes; others go through
         // `AnyKernel`'s run-time dispatch.
         match (self.k_density, self.k_pressure) {
-            (AnyKernel::Poly6(kd), AnyKernel::Spiky(kp)) => self.passes(&kd, &kp, g, t2),
-            (AnyKernel::WendlandC2(kd), AnyKernel::WendlandC2(kp)) => self.passes(&kd, &kp, g, t2),
-            (kd, kp) => self.passes(&kd, &kp, g, t2),
+            (AnyKernel::Poly6(kd), AnyKernel::Spiky(kp)) => self.passes(&kd, &kp, g, t, t2),
+            (AnyKernel::WendlandC2(kd), AnyKernel::WendlandC2(kp)) => {
+                self.passes(&kd, &kp, g, t, t2)
+            }
+            (kd, kp) => self.passes(&kd, &kp, g, t, t2),
         }
         self.pairs += self.lists.pairs_in(0..nf) as u64;
         self.have_acc = true;
         Ok(())
     }
 
-    /// Passes 3–5 with the density kernel `kd` and the pressure kernel `kp`.
+    /// Passes 3–5 with the density kernel `kd` and the pressure kernel `kp` at time `t`.
     fn passes<KD: Kernel<D>, KP: Kernel<D>>(
         &mut self,
         kd: &KD,
         kp: &KP,
         g: &Vector<D>,
+        t: f64,
         t2: Instant,
     ) {
         let nf = self.particles.n_fluid();
@@ -617,8 +635,9 @@ impl<const D: usize, S: SolverShape<D>> Solver<D, S> {
 
         // 5. Forces.
         {
-            let Particles { m, v, rho, .. } = &self.particles;
+            let Particles { x, m, v, rho, .. } = &self.particles;
             let ctx = ForceContext {
+                x,
                 m,
                 v,
                 rho,
@@ -646,18 +665,25 @@ impl<const D: usize, S: SolverShape<D>> Solver<D, S> {
                 h: self.h,
                 eta2: 0.01 * self.h * self.h,
                 g: *g,
+                sponge: self.sponge.map(|s| (s, s.target(t))),
             };
             let lists = &self.lists;
+            self.wall_force_chunks
+                .resize(nf.div_ceil(CHUNK), Vector::<D>::zeros());
             self.acc
                 .par_chunks_mut(CHUNK)
                 .zip(self.drho.par_chunks_mut(CHUNK))
+                .zip(self.wall_force_chunks.par_iter_mut())
                 .enumerate()
-                .for_each(|(c, (acc_c, drho_c))| {
+                .for_each(|(c, ((acc_c, drho_c), fw))| {
                     let chunk = &lists.chunks[c];
+                    *fw = Vector::<D>::zeros();
                     for kk in 0..acc_c.len() {
-                        let (a, d) = ctx.force(c * CHUNK + kk, chunk.of(kk));
+                        let i = c * CHUNK + kk;
+                        let (a, d, a_wall) = ctx.force(i, chunk.of(kk));
                         acc_c[kk] = a;
                         drho_c[kk] = d;
+                        *fw -= a_wall * m[i];
                     }
                 });
         }
@@ -863,6 +889,7 @@ fn lattice_sum<const D: usize, K: Kernel<D>>(k: &K, dx: f64, h: f64) -> f64 {
 
 /// Everything the force pass reads.
 struct ForceContext<'a, const D: usize, S, KD, KP> {
+    x: &'a [Vector<D>],
     m: &'a [f64],
     v: &'a [Vector<D>],
     rho: &'a [f64],
@@ -887,18 +914,27 @@ struct ForceContext<'a, const D: usize, S, KD, KP> {
     h: f64,
     eta2: f64,
     g: Vector<D>,
+    /// The sponge and its target velocity at this time.
+    sponge: Option<(Sponge<D>, Vector<D>)>,
 }
 
 impl<const D: usize, S: SolverShape<D>, KD: Kernel<D>, KP: Kernel<D>>
     ForceContext<'_, D, S, KD, KP>
 {
-    /// Acceleration and `dρ/dt` of fluid particle `i` from its neighbours.
+    /// Acceleration and `dρ/dt` of fluid particle `i` from its neighbours, and the part of
+    /// the acceleration due to wall neighbours (pressure and viscous).
     #[inline]
-    fn force(&self, i: usize, neighbours: &[crate::neighbour::Neighbour<D>]) -> (Vector<D>, f64) {
+    fn force(
+        &self,
+        i: usize,
+        neighbours: &[crate::neighbour::Neighbour<D>],
+    ) -> (Vector<D>, f64, Vector<D>) {
         let (rho_i, v_i, coef_i) = (self.rho[i], self.v[i], self.coef[i]);
         let si = &self.shapes[i];
-        let mut a_p = Vector::<D>::zeros();
-        let mut a_v = Vector::<D>::zeros();
+        // Fluid and wall contributions are summed apart (index 0: fluid, 1: walls) so that
+        // the force on the walls is available without a second pass.
+        let mut a_p = [Vector::<D>::zeros(); 2];
+        let mut a_v = [Vector::<D>::zeros(); 2];
         let mut drho = 0.0;
         for nb in neighbours {
             let j = nb.j as usize;
@@ -906,13 +942,14 @@ impl<const D: usize, S: SolverShape<D>, KD: Kernel<D>, KP: Kernel<D>>
             let sj = &self.shapes[j];
             let (m_j, rho_j, coef_j) = (self.m[j], self.rho[j], self.coef[j]);
             let wall = j >= self.nf;
+            let side = wall as usize;
             let pk = S::pair(self.rule, self.k_pressure, si, sj, r);
             // Müller: coef = p, times ½ m_j/ρ_j (÷ρ_i below); Monaghan: coef = p/ρ², times m_j.
             let weight = match self.form {
                 PressureForm::Muller2003 => 0.5 * self.vol[j],
                 PressureForm::Monaghan1992 => m_j,
             };
-            a_p -= (pk.grad_i * coef_i + pk.grad_j * coef_j) * weight;
+            a_p[side] -= (pk.grad_i * coef_i + pk.grad_j * coef_j) * weight;
             let v_j = if wall {
                 self.wall_v[j - self.nf]
             } else {
@@ -934,7 +971,7 @@ impl<const D: usize, S: SolverShape<D>, KD: Kernel<D>, KP: Kernel<D>>
                         self.k_visc.value(r.norm())
                     };
                     // μ/ρ_i · m_j/ρ_j with μ = ρ₀ν: symmetric in i, j (momentum conserving).
-                    a_v += (v_j - v_i) * (self.rho0_visc * nu * self.vol[j] / rho_i * l);
+                    a_v[side] += (v_j - v_i) * (self.rho0_visc * nu * self.vol[j] / rho_i * l);
                 }
                 Viscosity::Morris1997 { nu, eta } => {
                     let g = self.mean_gradient(&pk, r);
@@ -946,7 +983,7 @@ impl<const D: usize, S: SolverShape<D>, KD: Kernel<D>, KP: Kernel<D>>
                         r.norm_squared(),
                         eta * eta * self.h * self.h,
                     );
-                    a_v += (v_i - v_j) * (m_j * f);
+                    a_v[side] += (v_i - v_j) * (m_j * f);
                 }
                 Viscosity::Monaghan1992 { alpha, beta } => {
                     let vij = v_i - v_j;
@@ -960,15 +997,20 @@ impl<const D: usize, S: SolverShape<D>, KD: Kernel<D>, KP: Kernel<D>>
                         self.c0,
                         0.5 * (rho_i + rho_j),
                     );
-                    a_v -= self.mean_gradient(&pk, r) * (m_j * pi);
+                    a_v[side] -= self.mean_gradient(&pk, r) * (m_j * pi);
                 }
             }
         }
-        let a_p = match self.form {
-            PressureForm::Muller2003 => a_p / rho_i,
-            PressureForm::Monaghan1992 => a_p,
+        let scale = match self.form {
+            PressureForm::Muller2003 => 1.0 / rho_i,
+            PressureForm::Monaghan1992 => 1.0,
         };
-        (a_p + a_v + self.g, drho)
+        let from_walls = a_p[1] * scale + a_v[1];
+        let mut a = a_p[0] * scale + a_v[0] + from_walls + self.g;
+        if let Some((sponge, target)) = &self.sponge {
+            a += sponge.acceleration(target, &self.x[i], &v_i);
+        }
+        (a, drho, from_walls)
     }
 
     /// `½(g_i + g_j)` (metric mode) or the isotropic gradient (control).
@@ -1033,6 +1075,11 @@ impl<const D: usize> Simulation<D> {
     /// Diagnostics of the last step.
     pub fn diagnostics(&self) -> &StepDiagnostics {
         forward!(self, s => s.diagnostics())
+    }
+
+    /// The force of the fluid on the walls ([`Solver::wall_force`]).
+    pub fn wall_force(&self) -> Vector<D> {
+        forward!(self, s => s.wall_force())
     }
 
     /// The equation of state.

@@ -1,5 +1,5 @@
 //! Scene builders: lattice fill, seeded jitter, wall layers, periodic boxes, a hydrostatic
-//! tank, a dam column in a tank and a Couette channel.
+//! tank, a dam column in a tank, a Couette channel and a cylinder in a periodic channel.
 //!
 //! Particles sit on a Cartesian lattice of spacing `Δx` at cell centres (`lo + (k + ½)Δx`),
 //! fluid mass `ρ₀Δx^D` (the solver recalibrates it against its density kernel). Walls are
@@ -9,9 +9,10 @@
 //! [`SplitMix64`], so a seed gives the same cloud in every version.
 //!
 //! Entry points: [`Scene`], [`lattice`], [`jitter`], [`wall_layers`], [`periodic_box`],
-//! [`hydrostatic_tank`], [`dam_break`], [`couette`].
+//! [`hydrostatic_tank`], [`dam_break`], [`couette`], [`cylinder_channel`].
 
 use crate::math::Vector;
+use crate::method::Sponge;
 use crate::neighbour::Domain;
 use crate::particles::{Kind, Particles};
 use crate::rng::SplitMix64;
@@ -28,6 +29,8 @@ pub struct Scene<const D: usize> {
     pub walls_at: Option<WallBox<D>>,
     /// Body acceleration.
     pub gravity: Vector<D>,
+    /// Velocity-relaxation zone driving a periodic channel (none by default).
+    pub sponge: Option<Sponge<D>>,
     /// Lattice spacing `Δx`.
     pub dx: f64,
     /// Kernel support radius `h`.
@@ -139,6 +142,7 @@ pub fn periodic_box<const D: usize>(
         domain,
         walls_at: None,
         gravity: Vector::<D>::zeros(),
+        sponge: None,
         dx,
         h,
         rho0,
@@ -180,6 +184,7 @@ fn tank<const D: usize>(
         domain: Domain::new(dlo, dhi),
         walls_at: Some(walls),
         gravity: down(g),
+        sponge: None,
         dx,
         h,
         rho0,
@@ -279,6 +284,64 @@ pub fn couette<const D: usize>(
         domain: Domain::new(dlo, dhi).with_periodic(periodic),
         walls_at: Some(walls),
         gravity: Vector::<D>::zeros(),
+        sponge: None,
+        dx,
+        h,
+        rho0,
+    }
+}
+
+/// Flow past a circular cylinder in a doubly periodic box `[0, length) × [0, width)`: fluid
+/// on the lattice outside the circle of diameter `diameter` centred at `centre`, all moving
+/// at `speed` along `e₀` (impulsive start), and the cylinder as `layers` concentric rings of
+/// fixed wall particles at radii `R − (k + ½)Δx`, ring `k` carrying `round(2πr_k/Δx)`
+/// particles (the lattice's areal density `1/Δx²`), alternate rings staggered by half a
+/// spacing; a single particle at the centre if the innermost radius falls below `Δx/2`. No
+/// gravity, no sponge (the caller sets one).
+#[allow(clippy::too_many_arguments)]
+pub fn cylinder_channel(
+    length: f64,
+    width: f64,
+    centre: Vector<2>,
+    diameter: f64,
+    dx: f64,
+    h: f64,
+    layers: usize,
+    rho0: f64,
+    speed: f64,
+) -> Scene<2> {
+    let lo = Vector::<2>::zeros();
+    let hi = Vector::<2>::new(length, width);
+    let radius = 0.5 * diameter;
+    let m = rho0 * dx * dx;
+    let mut particles = Particles::new();
+    for x in lattice(&lo, &hi, dx) {
+        if (x - centre).norm() > radius {
+            particles.push(Kind::Fluid, x, Vector::<2>::new(speed, 0.0), m, rho0);
+        }
+    }
+    for k in 0..layers {
+        let r = radius - (k as f64 + 0.5) * dx;
+        if r < 0.5 * dx {
+            if r > -0.5 * dx {
+                particles.push(Kind::Wall, centre, Vector::<2>::zeros(), m, rho0);
+            }
+            break;
+        }
+        let n = (2.0 * std::f64::consts::PI * r / dx).round().max(1.0) as usize;
+        let shift = if k % 2 == 1 { 0.5 } else { 0.0 };
+        for q in 0..n {
+            let phi = 2.0 * std::f64::consts::PI * (q as f64 + shift) / n as f64;
+            let x = centre + Vector::<2>::new(phi.cos(), phi.sin()) * r;
+            particles.push(Kind::Wall, x, Vector::<2>::zeros(), m, rho0);
+        }
+    }
+    Scene {
+        particles,
+        domain: Domain::new(lo, hi).with_periodic([true, true]),
+        walls_at: None,
+        gravity: Vector::<2>::zeros(),
+        sponge: None,
         dx,
         h,
         rho0,
@@ -304,6 +367,26 @@ mod tests {
         let c = couette::<2>(1.0, 1.0, 0.1, 0.2, 3, 1.0, 1.0);
         let moving = c.particles.v.iter().filter(|v| v[0] == 1.0).count();
         assert_eq!(moving, 30);
+        // Rings at R − (k + ½)Δx with round(2πr/Δx) particles: the disc's area over Δx².
+        let cyl = cylinder_channel(
+            4.0,
+            3.0,
+            Vector::<2>::new(1.5, 1.5),
+            1.0,
+            0.05,
+            0.15,
+            20,
+            1.0,
+            1.0,
+        );
+        let disc = std::f64::consts::PI * 0.25 / (0.05 * 0.05);
+        assert!((cyl.particles.n_wall() as f64 - disc).abs() < 0.02 * disc);
+        assert!((cyl.particles.n_fluid() as f64 - (4800.0 - disc)).abs() < 0.01 * disc);
+        assert!(
+            cyl.particles.x[..cyl.particles.n_fluid()]
+                .iter()
+                .all(|x| (x - Vector::<2>::new(1.5, 1.5)).norm() > 0.5)
+        );
         let mut j = x.clone();
         jitter(&mut j, 0.01, 7);
         let mut k = x.clone();

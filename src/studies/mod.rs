@@ -9,6 +9,7 @@
 
 pub mod colliding_columns;
 pub mod compressibility;
+pub mod cylinder_wake;
 pub mod dam_break;
 mod free_surface;
 pub mod gradient_accuracy;
@@ -33,6 +34,7 @@ pub static REGISTRY: &[&dyn Study] = &[
     &compressibility::Compressibility,
     &poiseuille::Poiseuille,
     &taylor_green::TaylorGreenStudy,
+    &cylinder_wake::CylinderWake,
     &stability::Stability,
 ];
 

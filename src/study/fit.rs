@@ -54,8 +54,8 @@ impl LinearFit {
     }
 }
 
-/// Two-sided Student-t quantile `t_{1−(1−level)/2, dof}`.
-fn t_quantile(level: f64, dof: f64) -> f64 {
+/// The two-sided Student-t quantile for confidence `level` with `dof` degrees of freedom.
+pub fn t_quantile(level: f64, dof: f64) -> f64 {
     StudentsT::new(0.0, 1.0, dof)
         .map(|t| t.inverse_cdf(0.5 + 0.5 * level))
         .unwrap_or(f64::NAN)

@@ -40,6 +40,7 @@
 //! estimated_runtime_s = 5.0
 //! parameters = { kernel = "poly6" }          # overrides, type-checked against [parameters]
 //! sweep.convergence = { kernel = ["poly6"] }  # replaces listed keys' values in a group
+//! skip = ["costly_group"]                     # sweep groups this profile leaves out
 //!
 //! [[references]]              # external data under reference/ (optional)
 //! id = "ghia1982"
@@ -75,6 +76,7 @@ pub mod check;
 pub mod fit;
 pub mod overrides;
 pub mod runner;
+pub mod signal;
 pub mod spec;
 pub mod sweep;
 

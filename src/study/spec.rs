@@ -59,6 +59,9 @@ pub struct Profile {
     /// Sweep overrides: `group → key → values`.
     #[serde(default)]
     pub sweep: Table,
+    /// Sweep groups this profile leaves out (e.g. a costly group only `full` runs).
+    #[serde(default)]
+    pub skip: Vec<String>,
 }
 
 #[derive(Deserialize)]
@@ -263,6 +266,19 @@ impl StudySpec {
                 group.set(&path, values);
             }
         }
+        for gname in &prof.skip {
+            if !groups.iter().any(|g| &g.name == gname) {
+                return Err(InputError::key(
+                    file,
+                    format!("profiles.{profile}.skip"),
+                    format!(
+                        "no sweep group `{gname}`; groups: {}",
+                        group_names(&self.sweep)
+                    ),
+                ));
+            }
+        }
+        groups.retain(|g| !prof.skip.contains(&g.name));
         for o in overrides {
             apply_override(o, &mut params, &mut groups, file)?;
         }
@@ -503,6 +519,24 @@ reference = "analytic: none"
                 .len(),
             3
         );
+    }
+
+    #[test]
+    fn a_profile_can_skip_a_group() {
+        let text = SPEC.replace(
+            "[profiles.full]\nestimated_runtime_s = 10.0\n",
+            "[profiles.full]\nestimated_runtime_s = 10.0\nskip = [\"g\"]\n",
+        );
+        let s = StudySpec::parse(Path::new("studies/x.toml"), &text).unwrap();
+        let full = s.resolve("full", &[], Path::new("reference")).unwrap();
+        assert!(
+            full.cases.iter().all(|c| c.group != "g"),
+            "{:?}",
+            full.cases
+        );
+        let bad = text.replace("skip = [\"g\"]", "skip = [\"zz\"]");
+        let e = StudySpec::parse(Path::new("studies/x.toml"), &bad).unwrap_err();
+        assert_eq!(e.key.as_deref(), Some("profiles.full.skip"), "{e}");
     }
 
     #[test]

@@ -1,0 +1,898 @@
+//! Study `cylinder-wake`: 2D flow past a circular cylinder, the Kármán vortex street of SPH
+//! and eSPH against Williamson's Strouhal fit and 2D numerical drag and lift.
+//!
+//! Units `D = U = ρ₀ = 1`, `ν = 1/Re`, time in `D/U`, `c₀ = (c0_over_u)·U`. The box is doubly
+//! periodic (`length × width`, blockage `D/width`): a row of cylinders one `width` apart,
+//! driven by the velocity-relaxation zone [`Sponge`] at `x ∈ [0, sponge_length)` that also
+//! erases the wake before it re-enters; the cylinder centre is `upstream` downstream of the
+//! zone's end, on the centre line. The cylinder is concentric rings of fixed wall particles
+//! ([`scene::cylinder_channel`]) with the no-slip condition of Adami, Hu & Adams 2012; the
+//! fluid starts at `U` everywhere (impulsive start) and a transverse pulse of the sponge's
+//! target (`pulse`·U over `pulse_time`) breaks the symmetry.
+//!
+//! Per case: the force on the cylinder from the particle interactions
+//! ([`Simulation::wall_force`]), averaged over bins of `sample_dt` (this removes the
+//! acoustic noise of weak compressibility: the sound crosses a support radius in
+//! `h/c₀ ≪ sample_dt`) as `Cd = 2F_x/(ρ₀U²D)`, `Cl = 2F_y/(ρ₀U²D)` (series `forces`); over
+//! the window `t ≥ t_settle`: `st` (dominant frequency of `Cl`, Hann window and log-parabola
+//! peak fit, [`signal::dominant_frequency`](crate::study::signal::dominant_frequency)) with
+//! `st_prominence`; `cd_mean`; the shedding-mode amplitudes `cl_amp` (least-squares
+//! sinusoid at `st`) and `cd_amp` (at `2·st`), which leave out the broadband noise that
+//! `cl_rms_amp` (√2 × rms, the convention of Qu et al. 2013 for clean signals) includes;
+//! `st_periods`, `st_crossings`, `st_ci_half` (the Strouhal numbers `1/P` of the individual
+//! shedding periods between upward zero crossings of `Cl` low-passed over a quarter period,
+//! their mean and Student-t half-width at `confidence`); `st_rel_err = |st/St_ref − 1|`
+//! with `St_ref` Williamson's fit at this Re (`st_reference`), and `st_rel_err_blockage`
+//! against `St_ref·(1 + ε)` with the Allen & Vincenti blockage `ε` (`blockage_epsilon`) of
+//! the box and the reference drag `cd_reference` (`cd_reference_blockage` is that drag
+//! times `(1 + ε)²`). Vorticity: every `vorticity_every` in the window the
+//! velocity is interpolated to a grid of `grid_per_d` nodes per D ([`VorticityGrid`]) and
+//! the peak `|ω|` across the wake (`|y − y_c| ≤ 2D`) recorded at each of `stations`
+//! (distances from the cylinder centre, in D); `omega_peak.x<s>` is its window mean and
+//! `omega_decay` the least-squares slope of `ln ω_peak` against `x/D` (per D, negative when
+//! the vortices weaken downstream: the diffusion measure). The last grid is drawn as
+//! `vorticity_<case>.svg`. Cost and shape: `particle_steps`, `pair_evaluations`, `steps`,
+//! `a_mean`, `a_max`, `a_clamped_fraction` (time averages) and the final distribution
+//! `a_p50`, `a_p90`, `a_p99`.
+//!
+//! Entry point: [`CylinderWake`].
+
+use super::free_surface::{percentile, read_reference, slug};
+use super::viscous::{Numerics, RunLog, Variant};
+use crate::math::Vector;
+use crate::method::{Simulation, Sponge};
+use crate::report::fmt_sig;
+use crate::report::plot::{Axis, Curve, Figure};
+use crate::scene;
+use crate::smoothing::stretch::short_axis;
+use crate::study::fit::linear_fit;
+use crate::study::signal::{
+    crossing_periods, dominant_frequency, mean_interval, moving_average, sinusoid_amplitude,
+};
+use crate::study::{
+    Case, CaseError, CaseOutput, CaseStatus, InputError, Metric, Progress, Series, Study, Summary,
+    SummaryInput,
+};
+use crate::vorticity::VorticityGrid;
+use serde::Deserialize;
+use std::fmt::Write;
+
+/// The study.
+pub struct CylinderWake;
+
+#[derive(Deserialize, Debug, Clone)]
+#[serde(deny_unknown_fields)]
+struct Params {
+    method: Variant,
+    re: f64,
+    n: usize,
+    gain: f64,
+    k_ref: f64,
+    numerics: Numerics,
+    c0_over_u: f64,
+    length: f64,
+    width: f64,
+    upstream: f64,
+    sponge_length: f64,
+    sponge_tau: f64,
+    pulse: f64,
+    pulse_time: f64,
+    t_end: f64,
+    t_settle: f64,
+    sample_dt: f64,
+    vorticity_every: f64,
+    grid_per_d: usize,
+    stations: Vec<f64>,
+    st_band: [f64; 2],
+    cd_reference: f64,
+    omega_range: f64,
+    max_steps: u64,
+    confidence: f64,
+}
+
+impl Params {
+    fn dx(&self) -> f64 {
+        1.0 / self.n as f64
+    }
+
+    fn centre(&self) -> Vector<2> {
+        Vector::<2>::new(self.sponge_length + self.upstream, 0.5 * self.width)
+    }
+}
+
+fn is_whole(x: f64) -> bool {
+    (x - x.round()).abs() < 1e-9
+}
+
+fn params(case: &Case) -> Result<Params, InputError> {
+    let p: Params = case.decode()?;
+    let bad = |key: &str, msg: String| Err(case.invalid(key, msg));
+    if let Err((k, m)) = p.numerics.check() {
+        return bad(&format!("numerics.{k}"), m);
+    }
+    if !(p.re > 0.0 && p.re <= 1000.0) {
+        return bad("re", format!("{} is outside (0, 1000]", p.re));
+    }
+    if !(6..=200).contains(&p.n) {
+        return bad("n", format!("{} is outside 6..=200 (D/Δx)", p.n));
+    }
+    if !(p.gain >= 0.0 && p.k_ref >= 0.0) {
+        return bad("gain", "gain and k_ref must be ≥ 0".into());
+    }
+    if p.k_ref > 0.0 && p.gain != 1.0 {
+        return bad(
+            "k_ref",
+            "k_ref > 0 derives the gain; leave gain at 1".into(),
+        );
+    }
+    if !(p.c0_over_u >= 5.0 && p.c0_over_u <= 100.0) {
+        return bad("c0_over_u", format!("{} is outside [5, 100]", p.c0_over_u));
+    }
+    for (key, v) in [("length", p.length), ("width", p.width)] {
+        if !(v > 0.0 && is_whole(v * p.n as f64)) {
+            return bad(
+                key,
+                format!("{v} must be > 0 and a whole number of spacings D/n"),
+            );
+        }
+    }
+    if p.width.is_nan() || p.width < 4.0 {
+        return bad(
+            "width",
+            format!("{} is below 4 D (blockage > 25 %)", p.width),
+        );
+    }
+    let r = 0.5 + p.numerics.a_max * p.numerics.h_over_dx * p.dx();
+    if !(p.upstream >= 1.0 && p.upstream + r + p.sponge_length < p.length - 1.0) {
+        return bad(
+            "upstream",
+            format!(
+                "{} must be ≥ 1 D and leave ≥ 1 D of wake inside length {}",
+                p.upstream, p.length
+            ),
+        );
+    }
+    if !(p.sponge_length > 0.0 && p.sponge_tau > 0.0 && p.sponge_tau <= p.sponge_length) {
+        return bad(
+            "sponge_tau",
+            "sponge_length > 0, 0 < sponge_tau ≤ sponge_length (the zone must relax what crosses it)".into(),
+        );
+    }
+    if !(p.pulse.abs() <= 0.5 && p.pulse_time >= 0.0) {
+        return bad("pulse", "|pulse| ≤ 0.5 U, pulse_time ≥ 0".into());
+    }
+    if !(p.t_settle > 0.0 && p.t_settle < p.t_end && p.sample_dt > 0.0) {
+        return bad(
+            "t_settle",
+            "0 < t_settle < t_end and sample_dt > 0 are required".into(),
+        );
+    }
+    if (p.t_end - p.t_settle) / p.sample_dt < 16.0 {
+        return bad(
+            "sample_dt",
+            "the window t_end − t_settle must hold at least 16 samples".into(),
+        );
+    }
+    if !(p.vorticity_every > 0.0 && (2..=40).contains(&p.grid_per_d)) {
+        return bad(
+            "grid_per_d",
+            "vorticity_every > 0 and grid_per_d in 2..=40 are required".into(),
+        );
+    }
+    if p.stations
+        .iter()
+        .any(|s| !(*s > 0.5 && p.centre()[0] + s < p.length))
+        || p.stations.len() < 2
+    {
+        return bad(
+            "stations",
+            "at least two stations, each > 0.5 D behind the centre and inside the box".into(),
+        );
+    }
+    if !(p.cd_reference > 0.0 && p.cd_reference < 10.0) {
+        return bad(
+            "cd_reference",
+            format!("{} is outside (0, 10)", p.cd_reference),
+        );
+    }
+    if !(p.st_band[0] > 0.0 && p.st_band[1] > p.st_band[0]) {
+        return bad("st_band", "0 < st_band[0] < st_band[1]".into());
+    }
+    if !(p.omega_range > 0.0 && p.confidence > 0.5 && p.confidence < 1.0) {
+        return bad(
+            "omega_range",
+            "omega_range > 0, confidence in (0.5, 1)".into(),
+        );
+    }
+    match case.group.as_str() {
+        "sph" | "steady" | "esph_literal" | "esph_bite" | "blockage" => Ok(p),
+        g => Err(InputError::key(
+            &case.file,
+            format!("sweep.{g}"),
+            "unknown sweep group; this study has sph, steady, esph_literal, esph_bite, blockage",
+        )),
+    }
+}
+
+/// The method key of a case in tables and figures.
+fn method_key(group: &str, p: &Params) -> String {
+    match group {
+        "esph_literal" => format!("{}_gain{}", p.method.name(), p.gain),
+        "esph_bite" => format!("{}_k{}", p.method.name(), p.k_ref),
+        _ => p.method.name().to_string(),
+    }
+}
+
+/// Williamson 1988's fit `St = −3.3265/Re + 0.1816 + 1.6e-4 Re` (Phys. Fluids 31:2742),
+/// tabulated in `reference/cylinder_strouhal_vs_re_fits.csv`; NaN below the onset Re ≈ 47.
+fn williamson_st(re: f64) -> f64 {
+    if re < 47.0 {
+        f64::NAN
+    } else {
+        -3.3265 / re + 0.1816 + 1.6e-4 * re
+    }
+}
+
+/// The Allen & Vincenti 1944 blockage `ε = ε_s + ε_w` of a cylinder in a channel (or a
+/// periodic row) of width `w` (in D): solid blockage `(π²/12)(D/W)²`, wake blockage
+/// `(D/4W)·Cd` with the reference drag `cd`. The free-stream speed at the body is `U(1 + ε)`,
+/// so frequencies scale by `1 + ε` and forces by `(1 + ε)²`.
+fn blockage(w: f64, cd: f64) -> f64 {
+    std::f64::consts::PI.powi(2) / 12.0 / (w * w) + cd / (4.0 * w)
+}
+
+/// Time-bin averages of the force: `(t_mid, Cd, Cl)` per bin.
+#[derive(Default)]
+struct ForceBins {
+    start: f64,
+    impulse: Vector<2>,
+    duration: f64,
+    samples: Vec<(f64, f64, f64)>,
+}
+
+impl ForceBins {
+    fn add(&mut self, t: f64, dt: f64, force: Vector<2>, width: f64) {
+        self.impulse += force * dt;
+        self.duration += dt;
+        if t - self.start >= width - 1e-12 {
+            let f = self.impulse / self.duration;
+            // Cd = 2F/(ρ₀U²D) with ρ₀ = U = D = 1.
+            self.samples
+                .push((0.5 * (self.start + t), 2.0 * f[0], 2.0 * f[1]));
+            self.start = t;
+            self.impulse = Vector::<2>::zeros();
+            self.duration = 0.0;
+        }
+    }
+}
+
+fn run(label: &str, p: &Params, progress: &Progress) -> Result<CaseOutput, String> {
+    let nu = 1.0 / p.re;
+    let c0 = p.c0_over_u;
+    let dx = p.dx();
+    let h = p.numerics.h_over_dx * dx;
+    let layers = (p.numerics.a_max * p.numerics.h_over_dx).ceil() as usize;
+    let centre = p.centre();
+    let mut s = scene::cylinder_channel(p.length, p.width, centre, 1.0, dx, h, layers, 1.0, 1.0);
+    let sponge = Sponge {
+        start: 0.0,
+        length: p.sponge_length,
+        period: p.length,
+        speed: 1.0,
+        tau: p.sponge_tau,
+        pulse: p.pulse,
+        pulse_time: p.pulse_time,
+    };
+    sponge.check()?;
+    s.sponge = Some(sponge);
+    let config = p.numerics.run_config();
+    let b_min = if p.method.is_esph() {
+        short_axis::<2>(p.numerics.a_max)
+    } else {
+        1.0
+    };
+    let gain = if p.k_ref > 0.0 {
+        let dt = config.step.dt(b_min * h, c0, 1.0, 0.0, nu);
+        p.k_ref * 2.0 * h / dt
+    } else {
+        p.gain
+    };
+    let method = p.numerics.method(p.method, nu, c0, gain);
+    let kernel = p.numerics.kernel.build::<2>(h).map_err(|e| e.to_string())?;
+    let mut sim = Simulation::new(method, s, config).map_err(|e| e.to_string())?;
+    let nf = sim.particles().n_fluid();
+    let domain =
+        crate::neighbour::Domain::new(Vector::<2>::zeros(), Vector::<2>::new(p.length, p.width))
+            .with_periodic([true, true]);
+    let mut out = CaseOutput::default();
+    let mut log = RunLog::default();
+    let mut bins = ForceBins::default();
+    let mut peaks: Vec<Vec<f64>> = vec![Vec::new(); p.stations.len()];
+    let mut next_grid = p.t_settle;
+    let mut last_grid: Option<(f64, VorticityGrid)> = None;
+    let mut next_report = 0.0;
+    let spacing = 1.0 / p.grid_per_d as f64;
+    while sim.time() < p.t_end && log.steps < p.max_steps {
+        let t_before = sim.time();
+        match sim.step() {
+            Ok(d) => {
+                log.add(&d);
+                bins.add(
+                    sim.time(),
+                    sim.time() - t_before,
+                    sim.wall_force(),
+                    p.sample_dt,
+                );
+            }
+            Err(reason) => {
+                out.status = CaseStatus::Unstable {
+                    t: sim.time(),
+                    step: log.steps,
+                    reason: reason.to_string(),
+                };
+                break;
+            }
+        }
+        let t = sim.time();
+        if t >= next_grid {
+            let parts = sim.particles();
+            let g = VorticityGrid::sample(
+                &parts.x[..nf],
+                &parts.v[..nf],
+                dx * dx,
+                &kernel,
+                &domain,
+                spacing,
+            );
+            for (k, st) in p.stations.iter().enumerate() {
+                peaks[k].push(g.column_peak(centre[0] + st, centre[1], 2.0));
+            }
+            last_grid = Some((t, g));
+            next_grid += p.vorticity_every;
+        }
+        if t >= next_report {
+            progress.message(format!("{label}: t = {t:.1} D/U"));
+            next_report += 1.0;
+        }
+    }
+    if out.status == CaseStatus::Completed && sim.time() < p.t_end {
+        out.status = CaseStatus::Unstable {
+            t: sim.time(),
+            step: log.steps,
+            reason: format!("max_steps {} reached before t = {}", p.max_steps, p.t_end),
+        };
+    }
+    let mut series = Series::new("forces", &["t_UD", "Cd", "Cl"]);
+    for (t, cd, cl) in &bins.samples {
+        series.push(label, vec![*t, *cd, *cl]);
+    }
+    let completed = out.status == CaseStatus::Completed;
+    let window: Vec<&(f64, f64, f64)> = bins.samples.iter().filter(|s| s.0 >= p.t_settle).collect();
+    let cd: Vec<f64> = window.iter().map(|s| s.1).collect();
+    let cl: Vec<f64> = window.iter().map(|s| s.2).collect();
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
+    let amp = |v: &[f64]| {
+        let m = mean(v);
+        (2.0 * v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / v.len().max(1) as f64).sqrt()
+    };
+    let nan_unless = |ok: bool, v: f64| if ok { v } else { f64::NAN };
+    let ok = completed && cd.len() >= 16;
+    let peak = dominant_frequency(&cl, p.sample_dt, p.st_band[0], p.st_band[1]);
+    let st = peak.map_or(f64::NAN, |q| q.frequency);
+    out.metric("st", nan_unless(ok, st));
+    out.metric(
+        "st_prominence",
+        nan_unless(ok, peak.map_or(f64::NAN, |q| q.prominence)),
+    );
+    // Shedding amplitudes: the lift mode at St, the drag mode at 2 St.
+    let cl_amp = sinusoid_amplitude(&cl, p.sample_dt, st);
+    out.metric("cd_mean", nan_unless(ok, mean(&cd)));
+    out.metric(
+        "cd_amp",
+        nan_unless(ok, sinusoid_amplitude(&cd, p.sample_dt, 2.0 * st)),
+    );
+    out.metric("cl_mean", nan_unless(ok, mean(&cl)));
+    out.metric("cl_amp", nan_unless(ok, cl_amp));
+    out.metric("cl_rms_amp", nan_unless(ok, amp(&cl)));
+    let t0 = window.first().map_or(0.0, |s| s.0);
+    // Crossings of Cl low-passed over a quarter period (keeps sinc(¼) = 90 % of the mode),
+    // with a hysteresis of half the smoothed mode's amplitude.
+    let quarter = ((0.25 / (st * p.sample_dt)).round() as usize).max(1);
+    let smooth = moving_average(&cl, quarter | 1);
+    let periods = crossing_periods(&smooth, t0, p.sample_dt, 0.45 * cl_amp);
+    let st_each: Vec<f64> = periods.iter().map(|t| 1.0 / t).collect();
+    let (st_mean, st_half) = mean_interval(&st_each, p.confidence);
+    out.metric("st_periods", nan_unless(ok, st_each.len() as f64));
+    out.metric("st_crossings", nan_unless(ok, st_mean));
+    out.metric("st_ci_half", nan_unless(ok, st_half));
+    let st_ref = williamson_st(p.re);
+    let eps = blockage(p.width, p.cd_reference);
+    out.metric("st_reference", st_ref);
+    out.metric("blockage_epsilon", eps);
+    out.metric("st_rel_err", nan_unless(ok, (st / st_ref - 1.0).abs()));
+    out.metric(
+        "st_rel_err_blockage",
+        nan_unless(ok, (st / (st_ref * (1.0 + eps)) - 1.0).abs()),
+    );
+    out.metric(
+        "cd_reference_blockage",
+        p.cd_reference * (1.0 + eps).powi(2),
+    );
+    let mut station_means = Vec::new();
+    for (k, s) in p.stations.iter().enumerate() {
+        let m = if ok && !peaks[k].is_empty() {
+            mean(&peaks[k])
+        } else {
+            f64::NAN
+        };
+        out.metric(format!("omega_peak.x{s}"), m);
+        station_means.push((*s, m));
+    }
+    let (xs, ln_w): (Vec<f64>, Vec<f64>) = station_means
+        .iter()
+        .filter(|(_, m)| *m > 0.0)
+        .map(|(s, m)| (*s, m.ln()))
+        .unzip();
+    let decay = if ok {
+        linear_fit(&xs, &ln_w, p.confidence).map_or(f64::NAN, |f| f.slope)
+    } else {
+        f64::NAN
+    };
+    out.metric("omega_decay", decay);
+    let parts = sim.particles();
+    let a: Vec<f64> = parts.a[..nf].to_vec();
+    out.metric("a_p50", percentile(&a, 0.5));
+    out.metric("a_p90", percentile(&a, 0.9));
+    out.metric("a_p99", percentile(&a, 0.99));
+    out.metric("gain", if p.method.is_esph() { gain } else { 0.0 });
+    out.metric("blockage", 1.0 / p.width);
+    out.metric("n_fluid", nf as f64);
+    out.metric("n_wall", parts.n_wall() as f64);
+    log.record(nf, &mut out);
+    out.series.push(series);
+    if let Some((t, g)) = last_grid {
+        let title = format!("{label} · ω D/U at t = {t:.1} D/U");
+        out.files.push((
+            format!("vorticity_{}.svg", slug(label)),
+            field_svg(&g, centre, p, &title),
+        ));
+    }
+    Ok(out)
+}
+
+/// A diverging blue–white–red colour for `t ∈ [−1, 1]`.
+fn diverging(t: f64) -> (u8, u8, u8) {
+    let t = t.clamp(-1.0, 1.0);
+    let mix = |a: f64, b: f64, s: f64| (a + (b - a) * s).round() as u8;
+    if t < 0.0 {
+        let s = -t;
+        (
+            mix(255.0, 33.0, s),
+            mix(255.0, 102.0, s),
+            mix(255.0, 172.0, s),
+        )
+    } else {
+        (
+            mix(255.0, 178.0, t),
+            mix(255.0, 24.0, t),
+            mix(255.0, 43.0, t),
+        )
+    }
+}
+
+/// The vorticity grid as an SVG image: one cell per node, the cylinder in grey, the sponge
+/// zone outlined.
+fn field_svg(g: &VorticityGrid, centre: Vector<2>, p: &Params, title: &str) -> String {
+    let width = 900.0;
+    let scale = width / p.length;
+    let height = p.width * scale;
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{width:.0}" height="{:.0}" viewBox="0 0 {width:.1} {:.1}">"#,
+        height + 28.0,
+        height + 28.0
+    );
+    let _ = writeln!(s, r#"<rect width="100%" height="100%" fill="white"/>"#);
+    let cell = g.spacing * scale;
+    for j in 0..g.n[1] {
+        for i in 0..g.n[0] {
+            let w = g.omega_at(i, j);
+            if !w.is_finite() {
+                continue;
+            }
+            let (r, gg, b) = diverging(w / p.omega_range);
+            let x = i as f64 * cell;
+            let y = height - (j + 1) as f64 * cell;
+            let _ = writeln!(
+                s,
+                r#"<rect x="{x:.2}" y="{y:.2}" width="{:.2}" height="{:.2}" fill="rgb({r},{gg},{b})"/>"#,
+                cell + 0.3,
+                cell + 0.3
+            );
+        }
+    }
+    let _ = writeln!(
+        s,
+        r##"<circle cx="{:.1}" cy="{:.1}" r="{:.1}" fill="#888"/>"##,
+        centre[0] * scale,
+        height - centre[1] * scale,
+        0.5 * scale
+    );
+    let _ = writeln!(
+        s,
+        r##"<rect x="0" y="0" width="{:.1}" height="{height:.1}" fill="none" stroke="#444" stroke-dasharray="6 4"/>"##,
+        p.sponge_length * scale
+    );
+    let _ = writeln!(
+        s,
+        r#"<text x="6" y="{:.1}" font-family="sans-serif" font-size="13">{title} (blue −{r} … red +{r}; dashed: sponge)</text>"#,
+        height + 20.0,
+        r = p.omega_range
+    );
+    s.push_str("</svg>\n");
+    s
+}
+
+impl Study for CylinderWake {
+    fn id(&self) -> &'static str {
+        "cylinder-wake"
+    }
+
+    fn validate(&self, case: &Case) -> Result<(), InputError> {
+        params(case).map(|_| ())
+    }
+
+    fn run_case(&self, case: &Case, progress: &Progress) -> Result<CaseOutput, CaseError> {
+        let p = params(case).map_err(|e| CaseError::new(&case.label, e.to_string()))?;
+        progress.message(case.label.clone());
+        run(&case.label, &p, progress).map_err(|e| CaseError::new(&case.label, e))
+    }
+
+    fn summarise(&self, input: &SummaryInput<'_>) -> Result<Summary, CaseError> {
+        summarise(input)
+    }
+}
+
+struct Row<'a> {
+    p: Params,
+    group: String,
+    label: String,
+    key: String,
+    out: &'a CaseOutput,
+}
+
+fn summarise(input: &SummaryInput<'_>) -> Result<Summary, CaseError> {
+    let err = |m: String| CaseError::new("summary", m);
+    let rows: Vec<Row<'_>> = input
+        .cases
+        .iter()
+        .zip(input.outputs)
+        .map(|(c, o)| {
+            params(c).map(|p| Row {
+                key: method_key(&c.group, &p),
+                group: c.group.clone(),
+                label: c.label.clone(),
+                p,
+                out: o,
+            })
+        })
+        .collect::<Result<_, _>>()
+        .map_err(|e| err(e.to_string()))?;
+    let mut s = Summary::default();
+    let get = |o: &CaseOutput, m: &str| o.get(m).unwrap_or(f64::NAN);
+    let level = rows.first().map_or(0.95, |r| r.p.confidence);
+    let pct = (level * 100.0).round();
+    let md = &mut s.markdown;
+    let first = rows.first().map(|r| r.p.clone());
+    if let Some(p) = &first {
+        let _ = writeln!(
+            md,
+            "### Set-up\n\nDoubly periodic box {} D × {} D (blockage D/W = {:.1} %), sponge 0 ≤ x < {} D (τ = {} D/U), cylinder centre {} D behind the sponge; c₀ = {} U; transverse pulse {} U over {} D/U. Measurement window t ≥ {} D/U up to {} D/U, forces averaged over {} D/U bins.\n",
+            p.length,
+            p.width,
+            100.0 / p.width,
+            p.sponge_length,
+            p.sponge_tau,
+            p.upstream,
+            p.c0_over_u,
+            p.pulse,
+            p.pulse_time,
+            p.t_settle,
+            p.t_end,
+            p.sample_dt
+        );
+    }
+    let _ = writeln!(
+        md,
+        "### Strouhal number, drag and lift\n\nReference: Williamson 1988 fit St(Re) (0.1643 at Re = 100); Liu, Zheng & Sung 1998 (2D): Cd = 1.350, Cl = ±0.339 at Re = 100; Braza et al. 1986: Cd = 1.40, Cl = ±0.75, St = 0.200 at Re = 200. `St` is the spectral peak of Cl; `St (periods)` the mean over shedding periods with its {pct} % interval; `St err` against Williamson, `St err (ε)` against Williamson × (1 + ε) for the box's blockage. Cl amp and Cd amp are the shedding modes (least-squares sinusoids at St and 2 St); `Cl √2·rms` includes the broadband noise. Cost in particle-steps and wall seconds; ā, a_max are time averages, a₉₉ the final 99th percentile.\n"
+    );
+    let _ = writeln!(
+        md,
+        "| method | Re | D/Δx | W/D | status | St | St (periods) | St err | St err (ε) | Cd | Cd amp | Cl amp | Cl √2·rms | ω decay /D | particle-steps | wall s | ā | a_max | a₉₉ |\n| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"
+    );
+    for r in &rows {
+        let status = match &r.out.status {
+            CaseStatus::Completed => "ok".to_string(),
+            CaseStatus::Unstable { t, reason, .. } => {
+                format!("**unstable** at t = {} D/U ({reason})", fmt_sig(*t, 3))
+            }
+        };
+        let o = r.out;
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} | {} | {status} | {} | {} ± {} (n = {}) | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+            r.key,
+            r.p.re,
+            r.p.n,
+            r.p.width,
+            fmt_sig(get(o, "st"), 3),
+            fmt_sig(get(o, "st_crossings"), 3),
+            fmt_sig(get(o, "st_ci_half"), 2),
+            get(o, "st_periods"),
+            fmt_sig(get(o, "st_rel_err"), 2),
+            fmt_sig(get(o, "st_rel_err_blockage"), 2),
+            fmt_sig(get(o, "cd_mean"), 3),
+            fmt_sig(get(o, "cd_amp"), 2),
+            fmt_sig(get(o, "cl_amp"), 3),
+            fmt_sig(get(o, "cl_rms_amp"), 3),
+            fmt_sig(get(o, "omega_decay"), 3),
+            fmt_sig(get(o, "particle_steps"), 3),
+            fmt_sig(get(o, "wall_s"), 3),
+            fmt_sig(get(o, "a_mean"), 5),
+            fmt_sig(get(o, "a_max"), 4),
+            fmt_sig(get(o, "a_p99"), 4),
+        );
+    }
+
+    // eSPH against SPH at the same Re, resolution and box.
+    let _ = writeln!(
+        md,
+        "\n### eSPH against SPH (same Re, D/Δx and box)\n\nRatios eSPH / SPH-Müller (the same viscosity operator family). A smaller vortex-decay rate |ω decay| means less numerical diffusion of the street (the paper's claim).\n\n| eSPH variant | Re | D/Δx | St ratio | Cd ratio | Cl amp ratio | ω decay ratio | cost ratio (wall s) | verdict on diffusion |\n| --- | --- | --- | --- | --- | --- | --- | --- | --- |"
+    );
+    for r in rows.iter().filter(|r| r.p.method.is_esph()) {
+        let Some(base) = rows.iter().find(|b| {
+            b.p.method == Variant::SphMuller
+                && b.p.re == r.p.re
+                && b.p.n == r.p.n
+                && b.p.width == r.p.width
+        }) else {
+            continue;
+        };
+        let ratio = |m: &str| get(r.out, m) / get(base.out, m);
+        let decay = ratio("omega_decay");
+        let verdict = if !decay.is_finite() {
+            "no verdict (a run did not complete)".to_string()
+        } else if decay < 0.9 {
+            "less diffusive than SPH".to_string()
+        } else if decay > 1.1 {
+            "more diffusive than SPH".to_string()
+        } else {
+            "same as SPH within 10 %".to_string()
+        };
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {verdict} |",
+            r.key,
+            r.p.re,
+            r.p.n,
+            fmt_sig(ratio("st"), 3),
+            fmt_sig(ratio("cd_mean"), 3),
+            fmt_sig(ratio("cl_amp"), 3),
+            fmt_sig(decay, 3),
+            fmt_sig(ratio("wall_s"), 3),
+        );
+        s.metrics.push(Metric {
+            case: format!("{};vs=sph_muller", r.label),
+            name: "omega_decay_ratio".into(),
+            value: decay,
+        });
+    }
+
+    // Figures.
+    let mut cl_fig = Figure::new(
+        "lift_history",
+        "Lift coefficient Cl(t), Re = 100",
+        Axis::linear("t", "D/U"),
+        Axis::linear("Cl", "1"),
+    );
+    let mut st_fig = Figure::new(
+        "strouhal_vs_resolution",
+        "Strouhal number against resolution, Re = 100",
+        Axis::linear("D/Δx", "1"),
+        Axis::linear("St", "1"),
+    );
+    let mut decay_fig = Figure::new(
+        "vortex_peak_downstream",
+        "Peak |ω| across the wake against distance behind the cylinder",
+        Axis::linear("x − x_c", "D"),
+        Axis::log("peak |ω|", "U/D"),
+    );
+    let mut cost_fig = Figure::new(
+        "st_error_vs_cost",
+        "Strouhal error against wall time, Re = 100",
+        Axis::log("wall time", "s"),
+        Axis::log("|St/St_ref − 1|", "1"),
+    );
+    let fits = input
+        .spec
+        .reference_path("williamson_1988")
+        .ok_or_else(|| err("reference williamson_1988 missing in the study file".into()))
+        .and_then(|path| read_reference(&path, &["Re", "St_williamson1988"]).map_err(err))?;
+    let st100 = fits
+        .iter()
+        .find(|r| r[0] == 100.0)
+        .map_or(f64::NAN, |r| r[1]);
+    let ns: Vec<f64> = rows.iter().map(|r| r.p.n as f64).collect();
+    let (n_lo, n_hi) = (
+        ns.iter().copied().fold(f64::INFINITY, f64::min),
+        ns.iter().copied().fold(0.0, f64::max),
+    );
+    if n_hi > n_lo {
+        st_fig.push(Curve::reference(
+            "Williamson 1988 fit (0.1643)",
+            vec![(n_lo, st100), (n_hi, st100)],
+        ));
+        if let Some(p) = &first {
+            let st_eps = st100 * (1.0 + blockage(p.width, p.cd_reference));
+            st_fig.push(Curve::reference(
+                format!(
+                    "Williamson × (1 + ε), blockage {:.0} % ({})",
+                    100.0 / p.width,
+                    fmt_sig(st_eps, 4)
+                ),
+                vec![(n_lo, st_eps), (n_hi, st_eps)],
+            ));
+        }
+    }
+    let mut keys: Vec<&str> = rows.iter().map(|r| r.key.as_str()).collect();
+    keys.sort_unstable();
+    keys.dedup();
+    for key in &keys {
+        let pts: Vec<(f64, f64)> = rows
+            .iter()
+            .filter(|r| r.key == *key && r.p.re == 100.0 && r.group != "blockage")
+            .map(|r| (r.p.n as f64, get(r.out, "st")))
+            .filter(|p| p.1.is_finite())
+            .collect();
+        if !pts.is_empty() {
+            st_fig.push(Curve::points(*key, pts));
+        }
+        let cost: Vec<(f64, f64)> = rows
+            .iter()
+            .filter(|r| r.key == *key && r.p.re == 100.0)
+            .map(|r| (get(r.out, "wall_s"), get(r.out, "st_rel_err")))
+            .filter(|p| p.0 > 0.0 && p.1 > 0.0)
+            .collect();
+        if !cost.is_empty() {
+            cost_fig.push(Curve::points(*key, cost));
+        }
+    }
+    let n_show = rows
+        .iter()
+        .filter(|r| r.p.re == 100.0)
+        .map(|r| r.p.n)
+        .max()
+        .unwrap_or(0);
+    for r in rows
+        .iter()
+        .filter(|r| r.p.re == 100.0 && r.group != "blockage")
+    {
+        let tag = format!("{} D/Δx={}", r.key, r.p.n);
+        if r.p.n == n_show {
+            let pts: Vec<(f64, f64)> = r
+                .out
+                .series
+                .iter()
+                .find(|s| s.name == "forces")
+                .map(|s| s.rows.iter().map(|(_, v)| (v[0], v[2])).collect())
+                .unwrap_or_default();
+            // The same low-pass as the crossing count: a quarter period at the measured St.
+            let st = get(r.out, "st");
+            let w = if st.is_finite() {
+                ((0.25 / (st * r.p.sample_dt)).round() as usize).max(1) | 1
+            } else {
+                1
+            };
+            let cl: Vec<f64> = pts.iter().map(|q| q.1).collect();
+            let smooth = moving_average(&cl, w)
+                .into_iter()
+                .zip(&pts)
+                .map(|(c, q)| (q.0, c))
+                .collect();
+            cl_fig.push(Curve::line(tag.clone(), pts));
+            cl_fig.push(Curve::line(
+                format!("{tag}, running mean over a quarter period"),
+                smooth,
+            ));
+        }
+        let pts: Vec<(f64, f64)> =
+            r.p.stations
+                .iter()
+                .map(|st| (*st, get(r.out, &format!("omega_peak.x{st}"))))
+                .filter(|p| p.1 > 0.0)
+                .collect();
+        if !pts.is_empty() {
+            decay_fig.push(Curve::line(tag, pts));
+        }
+    }
+    s.figures = vec![cl_fig, st_fig, decay_fig, cost_fig];
+
+    // Vorticity pictures, SPH and eSPH side by side per Re and resolution.
+    let _ = writeln!(
+        md,
+        "\n### Vorticity at the end of each run\n\nInterpolated to the grid (Shepard), ω = ∂v/∂x − ∂u/∂y; the same colour scale in every picture.\n"
+    );
+    let mut shown = Vec::new();
+    for r in &rows {
+        if shown.contains(&(r.p.re.to_bits(), r.p.n, r.p.width.to_bits())) {
+            continue;
+        }
+        shown.push((r.p.re.to_bits(), r.p.n, r.p.width.to_bits()));
+        let same: Vec<&Row<'_>> = rows
+            .iter()
+            .filter(|q| q.p.re == r.p.re && q.p.n == r.p.n && q.p.width == r.p.width)
+            .collect();
+        let _ = writeln!(
+            md,
+            "Re = {}, D/Δx = {}, W = {} D:\n",
+            r.p.re, r.p.n, r.p.width
+        );
+        let _ = writeln!(
+            md,
+            "| {} |\n|{}",
+            same.iter()
+                .map(|q| q.key.as_str())
+                .collect::<Vec<_>>()
+                .join(" | "),
+            " --- |".repeat(same.len())
+        );
+        let cells: Vec<String> = same
+            .iter()
+            .map(|q| {
+                let name = format!("vorticity_{}.svg", slug(&q.label));
+                if q.out.files.iter().any(|f| f.0 == name) {
+                    format!("![{name}]({name})")
+                } else {
+                    "(no snapshot: the run ended before the window)".into()
+                }
+            })
+            .collect();
+        let _ = writeln!(md, "| {} |\n", cells.join(" | "));
+    }
+    Ok(s)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn williamson_fit_matches_the_reference_table() {
+        assert!((williamson_st(100.0) - 0.1643).abs() < 1e-4);
+        assert!((williamson_st(150.0) - 0.1834).abs() < 1e-4);
+        assert!(williamson_st(40.0).is_nan());
+    }
+
+    /// Allen & Vincenti at W = 10 D with Liu's Cd = 1.35: ε = 0.0082 + 0.0338.
+    #[test]
+    fn blockage_at_ten_percent() {
+        let e = blockage(10.0, 1.35);
+        assert!((e - 0.0420).abs() < 1e-4, "{e}");
+        assert!((1.35 * (1.0 + e).powi(2) - 1.466).abs() < 1e-3);
+    }
+
+    #[test]
+    fn force_bins_average_over_their_width() {
+        let mut b = ForceBins::default();
+        for k in 1..=40 {
+            let t = k as f64 * 0.01;
+            b.add(t, 0.01, Vector::<2>::new(0.5, k as f64), 0.1);
+        }
+        assert_eq!(b.samples.len(), 4);
+        // Bin 1 holds k = 1..10: mean F_y = 5.5, Cl = 11.
+        assert!((b.samples[0].0 - 0.05).abs() < 1e-12);
+        assert!((b.samples[0].1 - 1.0).abs() < 1e-12);
+        assert!((b.samples[0].2 - 11.0).abs() < 1e-9);
+    }
+}
