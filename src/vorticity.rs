@@ -32,6 +32,10 @@ pub struct VorticityGrid {
 impl VorticityGrid {
     /// Samples the fluid particles `x`, `v` (lattice volume `volume = Δx²`) with `kernel`
     /// on a grid of `spacing` covering `domain`.
+    ///
+    /// # Panics
+    ///
+    /// If `spacing` does not divide the box lengths (the periodic differences assume it).
     pub fn sample<K: Kernel<2>>(
         x: &[Vector<2>],
         v: &[Vector<2>],
@@ -42,6 +46,13 @@ impl VorticityGrid {
     ) -> Self {
         let lo = domain.lo;
         let n = [0, 1].map(|d| ((domain.length(d) / spacing).round() as usize).max(1));
+        for d in 0..2 {
+            assert!(
+                (n[d] as f64 * spacing - domain.length(d)).abs() <= 1e-9 * domain.length(d),
+                "grid spacing {spacing} does not divide the box length {}",
+                domain.length(d)
+            );
+        }
         let h = kernel.support();
         // Bin the particles in cells of at least h.
         let nc = [0, 1].map(|d| ((domain.length(d) / h).floor() as usize).max(1));
@@ -186,6 +197,44 @@ mod tests {
         assert!(err < 0.05 * 2.0 * PI, "{err}");
         let peak = g.column_peak(0.5, 0.5, 0.5);
         assert!((peak - 2.0 * PI).abs() < 0.05 * 2.0 * PI, "{peak}");
+    }
+
+    /// The binned Shepard sum equals the brute-force sum over all particles (minimum image)
+    /// on a jittered cloud in a periodic box, including nodes near the box edges.
+    #[test]
+    fn binned_interpolation_matches_brute_force() {
+        let dx = 0.05;
+        let size = Vector::<2>::new(1.0, 0.7);
+        let domain = Domain::new(Vector::<2>::zeros(), size).with_periodic([true, true]);
+        let mut x = lattice(&Vector::<2>::zeros(), &size, dx);
+        crate::scene::jitter(&mut x, 0.3 * dx, 11);
+        for p in &mut x {
+            *p = domain.wrap(*p);
+        }
+        let v: Vec<Vector<2>> = x
+            .iter()
+            .map(|p| Vector::<2>::new(p[1].sin(), (3.0 * p[0]).cos()))
+            .collect();
+        let k = WendlandC2::<2>::new(3.0 * dx).unwrap();
+        let g = VorticityGrid::sample(&x, &v, dx * dx, &k, &domain, 0.1);
+        assert_eq!(g.n, [10, 7]);
+        for j in 0..g.n[1] {
+            for i in 0..g.n[0] {
+                let node = g.node(i, j);
+                let (mut sw, mut su) = (0.0, Vector::<2>::zeros());
+                for (p, u) in x.iter().zip(&v) {
+                    let w = k.value(domain.min_image(node - p).norm());
+                    sw += w;
+                    su += u * w;
+                }
+                let brute = su / sw;
+                let got = g.velocity[j * g.n[0] + i];
+                assert!(
+                    (got - brute).norm() < 1e-12,
+                    "({i}, {j}): {got:?} vs {brute:?}"
+                );
+            }
+        }
     }
 
     #[test]

@@ -133,6 +133,41 @@ fn out_of_range_value_exits_2_naming_key_and_range() {
     );
 }
 
+/// The cylinder wake validates its box before running anything: a grid that does not divide
+/// the box, a sponge slower than its zone, a cylinder too close to the box's end.
+#[test]
+fn cylinder_wake_rejects_a_bad_box_naming_the_key() {
+    for (set, key, range) in [
+        ("grid_per_d=1", "parameters.grid_per_d", "2..=40"),
+        ("length=12.1", "parameters.grid_per_d", "must divide"),
+        (
+            "sponge_tau=2.0",
+            "parameters.sponge_tau",
+            "sponge_tau ≤ sponge_length",
+        ),
+        ("upstream=9.5", "parameters.upstream", "≥ 1 D"),
+        ("n=4", "parameters.n", "6..=200"),
+    ] {
+        let o = esph(
+            &root(),
+            &[
+                "run",
+                "cylinder-wake",
+                "--set",
+                set,
+                "--out",
+                scratch("cylinder").to_str().unwrap(),
+            ],
+        );
+        assert_eq!(o.status.code(), Some(2), "--set {set}: {}", stderr(&o));
+        let e = stderr(&o);
+        assert!(
+            e.contains("cylinder-wake.toml") && e.contains(key) && e.contains(range),
+            "--set {set}: {e}"
+        );
+    }
+}
+
 #[test]
 fn bad_set_exits_2_naming_file_and_key() {
     let out = scratch("bad-set");

@@ -179,6 +179,16 @@ fn params(case: &Case) -> Result<Params, InputError> {
             "vorticity_every > 0 and grid_per_d in 2..=40 are required".into(),
         );
     }
+    let g = p.grid_per_d as f64;
+    if !(is_whole(p.length * g) && is_whole(p.width * g)) {
+        return bad(
+            "grid_per_d",
+            format!(
+                "the grid spacing D/{} must divide length {} and width {}",
+                p.grid_per_d, p.length, p.width
+            ),
+        );
+    }
     if p.stations
         .iter()
         .any(|s| !(*s > 0.5 && p.centre()[0] + s < p.length))
