@@ -46,11 +46,11 @@ impl VorticityGrid {
     ) -> Self {
         let lo = domain.lo;
         let n = [0, 1].map(|d| ((domain.length(d) / spacing).round() as usize).max(1));
-        for d in 0..2 {
+        for (d, nd) in n.iter().enumerate() {
+            let l = domain.length(d);
             assert!(
-                (n[d] as f64 * spacing - domain.length(d)).abs() <= 1e-9 * domain.length(d),
-                "grid spacing {spacing} does not divide the box length {}",
-                domain.length(d)
+                (*nd as f64 * spacing - l).abs() <= 1e-9 * l,
+                "grid spacing {spacing} does not divide the box length {l}"
             );
         }
         let h = kernel.support();

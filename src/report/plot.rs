@@ -169,6 +169,9 @@ pub struct Figure {
 struct Layout {
     x_decades: bool,
     y_decades: bool,
+    /// Axis spans, so that a linear tick that is zero up to round-off prints as 0.
+    x_span: f64,
+    y_span: f64,
     legend: SeriesLabelPosition,
 }
 
@@ -211,8 +214,11 @@ fn decades(lo: f64, hi: f64, s: Scale) -> bool {
     s == Scale::Log && hi.log10().floor() - lo.log10().ceil() >= 1.0
 }
 
-fn tick(v: &f64, s: Scale, decades_only: bool) -> String {
+fn tick(v: &f64, s: Scale, decades_only: bool, span: f64) -> String {
     let a = v.abs();
+    if s == Scale::Linear && a <= 1e-9 * span {
+        return "0".into();
+    }
     if decades_only {
         let l = a.log10();
         if (l - l.round()).abs() > 1e-9 {
@@ -292,6 +298,8 @@ impl Figure {
         let layout = Layout {
             x_decades: decades(x0, x1, self.x.scale),
             y_decades: decades(y0, y1, self.y.scale),
+            x_span: x1 - x0,
+            y_span: y1 - y0,
             legend: self.emptiest_corner((x0, x1), (y0, y1)),
         };
         match (self.x.scale, self.y.scale) {
@@ -375,8 +383,8 @@ impl Figure {
             .y_desc(self.y.title())
             .axis_desc_style(font(17.0))
             .label_style(font(14.0))
-            .x_label_formatter(&|v| tick(v, xs, layout.x_decades))
-            .y_label_formatter(&|v| tick(v, ys, layout.y_decades))
+            .x_label_formatter(&|v| tick(v, xs, layout.x_decades, layout.x_span))
+            .y_label_formatter(&|v| tick(v, ys, layout.y_decades, layout.y_span))
             .light_line_style(RGBColor(235, 235, 235))
             .draw()
             .map_err(err)?;
@@ -452,10 +460,12 @@ mod tests {
     fn ranges_and_ticks() {
         let (lo, hi) = range([1e-3, 1e-1, -1.0, f64::NAN].into_iter(), Scale::Log);
         assert!(lo < 1e-3 && lo > 1e-4 && hi > 1e-1 && hi < 1.0);
-        assert_eq!(tick(&0.25, Scale::Linear, false), "0.25");
-        assert_eq!(tick(&1e-6, Scale::Log, true), "1e-6");
-        assert_eq!(tick(&3e-6, Scale::Log, true), "");
-        assert_eq!(tick(&3e-6, Scale::Log, false), "3e-6");
+        assert_eq!(tick(&0.25, Scale::Linear, false, 1.0), "0.25");
+        assert_eq!(tick(&-6e-17, Scale::Linear, false, 1.4), "0");
+        assert_eq!(tick(&2e-12, Scale::Linear, false, 1e-11), "2e-12");
+        assert_eq!(tick(&1e-6, Scale::Log, true, 1.0), "1e-6");
+        assert_eq!(tick(&3e-6, Scale::Log, true, 1.0), "");
+        assert_eq!(tick(&3e-6, Scale::Log, false, 1.0), "3e-6");
         assert!(decades(0.5e-3, 2e-2, Scale::Log) && !decades(2e-3, 9e-3, Scale::Log));
     }
 }
