@@ -38,13 +38,12 @@
 //! Entry point: [`CylinderWake`].
 
 use super::free_surface::{percentile, read_reference, slug};
-use super::viscous::{Numerics, RunLog, Variant};
+use super::viscous::{self, Numerics, RunLog, Variant};
 use crate::math::Vector;
 use crate::method::{Simulation, Sponge};
 use crate::report::fmt_sig;
 use crate::report::plot::{Axis, Curve, Figure};
 use crate::scene;
-use crate::smoothing::stretch::short_axis;
 use crate::study::fit::linear_fit;
 use crate::study::signal::{
     crossing_periods, dominant_frequency, mean_interval, moving_average, sinusoid_amplitude,
@@ -224,14 +223,10 @@ fn params(case: &Case) -> Result<Params, InputError> {
     }
 }
 
-/// The method key of a case in tables and figures.
-fn method_key(group: &str, p: &Params) -> String {
-    match group {
-        "esph_literal" => format!("{}_gain{}", p.method.name(), p.gain),
-        "esph_bite" => format!("{}_k{}", p.method.name(), p.k_ref),
-        _ => p.method.name().to_string(),
-    }
-}
+/// The band within which two `omega_decay` values are "the same": the measure scatters by
+/// 12 % between windows of one SPH run (D/Δx = 20, Re = 100: −0.208 over t = 20–40 and
+/// −0.234 over 20–60 D/U), so differences below 15 % are not evidence.
+const DECAY_SCATTER: f64 = 0.15;
 
 /// Williamson 1988's fit `St = −3.3265/Re + 0.1816 + 1.6e-4 Re` (Phys. Fluids 31:2742),
 /// tabulated in `reference/cylinder_strouhal_vs_re_fits.csv`; NaN below the onset Re ≈ 47.
@@ -296,14 +291,9 @@ fn run(label: &str, p: &Params, progress: &Progress) -> Result<CaseOutput, Strin
     sponge.check()?;
     s.sponge = Some(sponge);
     let config = p.numerics.run_config();
-    let b_min = if p.method.is_esph() {
-        short_axis::<2>(p.numerics.a_max)
-    } else {
-        1.0
-    };
     let gain = if p.k_ref > 0.0 {
-        let dt = config.step.dt(b_min * h, c0, 1.0, 0.0, nu);
-        p.k_ref * 2.0 * h / dt
+        p.numerics
+            .gain_for_stretch(p.method, p.k_ref, h, c0, 1.0, nu)
     } else {
         p.gain
     };
@@ -580,7 +570,7 @@ fn summarise(input: &SummaryInput<'_>) -> Result<Summary, CaseError> {
         .zip(input.outputs)
         .map(|(c, o)| {
             params(c).map(|p| Row {
-                key: method_key(&c.group, &p),
+                key: viscous::method_key(&c.group, p.method, p.gain, p.k_ref),
                 group: c.group.clone(),
                 label: c.label.clone(),
                 p,
@@ -658,7 +648,7 @@ fn summarise(input: &SummaryInput<'_>) -> Result<Summary, CaseError> {
     // eSPH against SPH at the same Re, resolution and box.
     let _ = writeln!(
         md,
-        "\n### eSPH against SPH (same Re, D/Δx and box)\n\nRatios eSPH / SPH-Müller (the same viscosity operator family). A smaller vortex-decay rate |ω decay| means less numerical diffusion of the street (the paper's claim).\n\n| eSPH variant | Re | D/Δx | St ratio | Cd ratio | Cl amp ratio | ω decay ratio | cost ratio (wall s) | verdict on diffusion |\n| --- | --- | --- | --- | --- | --- | --- | --- | --- |"
+        "\n### eSPH against SPH (same Re, D/Δx and box)\n\nRatios eSPH / SPH-Müller (the same viscosity operator family). A smaller vortex-decay rate |ω decay| means less numerical diffusion of the street (the paper's claim); differences within ±15 % are inside the measure's own scatter between windows of one run.\n\n| eSPH variant | Re | D/Δx | St ratio | Cd ratio | Cl amp ratio | ω decay ratio | cost ratio (wall s) | verdict on diffusion |\n| --- | --- | --- | --- | --- | --- | --- | --- | --- |"
     );
     for r in rows.iter().filter(|r| r.p.method.is_esph()) {
         let Some(base) = rows.iter().find(|b| {
@@ -673,12 +663,15 @@ fn summarise(input: &SummaryInput<'_>) -> Result<Summary, CaseError> {
         let decay = ratio("omega_decay");
         let verdict = if !decay.is_finite() {
             "no verdict (a run did not complete)".to_string()
-        } else if decay < 0.9 {
+        } else if decay < 1.0 - DECAY_SCATTER {
             "less diffusive than SPH".to_string()
-        } else if decay > 1.1 {
+        } else if decay > 1.0 + DECAY_SCATTER {
             "more diffusive than SPH".to_string()
         } else {
-            "same as SPH within 10 %".to_string()
+            format!(
+                "same as SPH within the measure's scatter (±{:.0} %)",
+                100.0 * DECAY_SCATTER
+            )
         };
         let _ = writeln!(
             md,

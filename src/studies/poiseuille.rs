@@ -34,7 +34,6 @@ use crate::method::Simulation;
 use crate::report::fmt_sig;
 use crate::report::plot::{Axis, Curve, Figure};
 use crate::scene;
-use crate::smoothing::stretch::short_axis;
 use crate::study::fit::linear_fit;
 use crate::study::{
     Case, CaseError, CaseOutput, CaseStatus, InputError, Metric, Progress, Series, Study, Summary,
@@ -118,15 +117,6 @@ fn params(case: &Case) -> Result<Params, InputError> {
     }
 }
 
-/// The method key of a case in tables and figures.
-fn method_key(group: &str, p: &Params) -> String {
-    match group {
-        "esph_literal" => format!("{}_gain{}", p.method.name(), p.gain),
-        "esph_bite" => format!("{}_k{}", p.method.name(), p.k_centre),
-        _ => p.method.name().to_string(),
-    }
-}
-
 fn tau_key(tau: f64) -> String {
     format!("tau{tau}")
 }
@@ -190,14 +180,9 @@ fn run(label: &str, p: &Params) -> Result<CaseOutput, String> {
     let mut s = scene::couette::<2>(p.length_cells as f64 * dx, 1.0, dx, h, layers, 1.0, 0.0);
     s.gravity = Vector::<2>::new(force, 0.0);
     let config = p.numerics.run_config();
-    let b_min = if p.method.is_esph() {
-        short_axis::<2>(p.numerics.a_max)
-    } else {
-        1.0
-    };
     let gain = if p.k_centre > 0.0 {
-        let dt = config.step.dt(b_min * h, c0, u0, 0.0, nu);
-        p.k_centre * 2.0 * h / (u0 * dt)
+        p.numerics
+            .gain_for_stretch(p.method, p.k_centre, h, c0, u0, nu)
     } else {
         p.gain
     };
@@ -338,7 +323,7 @@ fn summarise(input: &SummaryInput<'_>) -> Result<Summary, CaseError> {
         .zip(input.outputs)
         .map(|(c, o)| {
             params(c).map(|p| Row {
-                key: method_key(&c.group, &p),
+                key: viscous::method_key(&c.group, p.method, p.gain, p.k_centre),
                 p,
                 out: o,
             })

@@ -23,8 +23,8 @@
 //! h/30), i.e. `Δt ≤ 0.148 h²/ν` and `0.078 h²/ν`. The solver's default `λ_ν = 0.125` (in
 //! support radii) is therefore unstable for Morris's form; the studies set `viscous_step`.
 //!
-//! Entry points: [`Variant`], [`Numerics`], [`Numerics::method`], [`lattice_factor`],
-//! [`RunLog`], [`status`].
+//! Entry points: [`Variant`], [`Numerics`], [`Numerics::method`],
+//! [`Numerics::gain_for_stretch`], [`method_key`], [`lattice_factor`], [`RunLog`], [`status`].
 
 use crate::diagnostics::{Outcome, StepDiagnostics};
 use crate::kernel::{Kernel, KernelKind, ViscosityLaplacian};
@@ -34,8 +34,20 @@ use crate::method::{
     StepControl, Viscosity, ViscosityMode,
 };
 use crate::smoothing::Stretch;
+use crate::smoothing::stretch::short_axis;
 use crate::study::CaseStatus;
 use serde::Deserialize;
+
+/// The method key of a case in tables and figures: the variant's name, with `_gain<g>` in
+/// the group `esph_literal` and `_k<k>` in `esph_bite` (the viscous and wake studies' eSPH
+/// groups).
+pub fn method_key(group: &str, variant: Variant, gain: f64, k: f64) -> String {
+    match group {
+        "esph_literal" => format!("{}_gain{gain}", variant.name()),
+        "esph_bite" => format!("{}_k{k}", variant.name()),
+        _ => variant.name().to_string(),
+    }
+}
 
 /// A compared method.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
@@ -174,6 +186,27 @@ impl Numerics {
             ViscosityMode::Isotropic
         };
         Method::Esph(e)
+    }
+
+    /// The eSPH gain that makes the stretch `k = gain·|u|Δt/(2h)` equal `k` at `speed`, with
+    /// the solver's step for `variant` (CFL on `b(a_max)h` for eSPH), i.e. `a = sqrt((k² +
+    /// sqrt(k⁴ + 4))/2)` where the flow moves at `speed` (method note).
+    pub fn gain_for_stretch(
+        &self,
+        variant: Variant,
+        k: f64,
+        h: f64,
+        c0: f64,
+        speed: f64,
+        nu: f64,
+    ) -> f64 {
+        let b_min = if variant.is_esph() {
+            short_axis::<2>(self.a_max)
+        } else {
+            1.0
+        };
+        let dt = self.run_config().step.dt(b_min * h, c0, speed, 0.0, nu);
+        k * 2.0 * h / (speed * dt)
     }
 
     /// The a-priori lattice factor `Λ(k)` of `variant`'s viscous operator for wave vector
