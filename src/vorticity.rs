@@ -14,6 +14,14 @@ use crate::kernel::Kernel;
 use crate::math::Vector;
 use crate::neighbour::Domain;
 
+/// Node `(i, j)` of the grid with lower corner `lo`: `lo + (i + ½, j + ½)·spacing`.
+fn node_at(lo: &Vector<2>, spacing: f64, i: usize, j: usize) -> Vector<2> {
+    Vector::<2>::new(
+        lo[0] + (i as f64 + 0.5) * spacing,
+        lo[1] + (j as f64 + 0.5) * spacing,
+    )
+}
+
 /// A node-centred grid over a periodic 2D box with the sampled velocity and vorticity.
 #[derive(Clone, Debug, PartialEq)]
 pub struct VorticityGrid {
@@ -67,12 +75,7 @@ impl VorticityGrid {
             let c = cell(p);
             bins[c[1] * nc[0] + c[0]].push(i as u32);
         }
-        let node = |i: usize, j: usize| {
-            Vector::<2>::new(
-                lo[0] + (i as f64 + 0.5) * spacing,
-                lo[1] + (j as f64 + 0.5) * spacing,
-            )
-        };
+        let node = |i, j| node_at(&lo, spacing, i, j);
         let mut velocity = vec![Vector::<2>::repeat(f64::NAN); n[0] * n[1]];
         for j in 0..n[1] {
             for i in 0..n[0] {
@@ -137,10 +140,7 @@ impl VorticityGrid {
 
     /// The position of node `(i, j)`.
     pub fn node(&self, i: usize, j: usize) -> Vector<2> {
-        Vector::<2>::new(
-            self.lo[0] + (i as f64 + 0.5) * self.spacing,
-            self.lo[1] + (j as f64 + 0.5) * self.spacing,
-        )
+        node_at(&self.lo, self.spacing, i, j)
     }
 
     /// Vorticity at node `(i, j)`.

@@ -115,14 +115,8 @@ fn params(case: &Case) -> Result<Params, InputError> {
     if !(6..=200).contains(&p.n) {
         return bad("n", format!("{} is outside 6..=200 (D/Δx)", p.n));
     }
-    if !(p.gain >= 0.0 && p.k_ref >= 0.0) {
-        return bad("gain", "gain and k_ref must be ≥ 0".into());
-    }
-    if p.k_ref > 0.0 && p.gain != 1.0 {
-        return bad(
-            "k_ref",
-            "k_ref > 0 derives the gain; leave gain at 1".into(),
-        );
+    if let Err((k, m)) = viscous::check_stretch(p.gain, p.k_ref, "k_ref") {
+        return bad(k, m);
     }
     if !(p.c0_over_u >= 5.0 && p.c0_over_u <= 100.0) {
         return bad("c0_over_u", format!("{} is outside [5, 100]", p.c0_over_u));
@@ -246,6 +240,12 @@ fn blockage(w: f64, cd: f64) -> f64 {
     std::f64::consts::PI.powi(2) / 12.0 / (w * w) + cd / (4.0 * w)
 }
 
+/// The odd number of samples (spacing `dt`) nearest a quarter period at Strouhal number
+/// `st` (1 when `st` is not finite): the low-pass of the crossing count and the lift figure.
+fn quarter_period_samples(st: f64, dt: f64) -> usize {
+    ((0.25 / (st * dt)).round() as usize).max(1) | 1
+}
+
 /// Time-bin averages of the force: `(t_mid, Cd, Cl)` per bin.
 #[derive(Default)]
 struct ForceBins {
@@ -299,11 +299,9 @@ fn run(label: &str, p: &Params, progress: &Progress) -> Result<CaseOutput, Strin
     };
     let method = p.numerics.method(p.method, nu, c0, gain);
     let kernel = p.numerics.kernel.build::<2>(h).map_err(|e| e.to_string())?;
+    let domain = s.domain;
     let mut sim = Simulation::new(method, s, config).map_err(|e| e.to_string())?;
     let nf = sim.particles().n_fluid();
-    let domain =
-        crate::neighbour::Domain::new(Vector::<2>::zeros(), Vector::<2>::new(p.length, p.width))
-            .with_periodic([true, true]);
     let mut out = CaseOutput::default();
     let mut log = RunLog::default();
     let mut bins = ForceBins::default();
@@ -397,8 +395,7 @@ fn run(label: &str, p: &Params, progress: &Progress) -> Result<CaseOutput, Strin
     let t0 = window.first().map_or(0.0, |s| s.0);
     // Crossings of Cl low-passed over a quarter period (keeps sinc(¼) = 90 % of the mode),
     // with a hysteresis of half the smoothed mode's amplitude.
-    let quarter = ((0.25 / (st * p.sample_dt)).round() as usize).max(1);
-    let smooth = moving_average(&cl, quarter | 1);
+    let smooth = moving_average(&cl, quarter_period_samples(st, p.sample_dt));
     let periods = crossing_periods(&smooth, t0, p.sample_dt, 0.45 * cl_amp);
     let st_each: Vec<f64> = periods.iter().map(|t| 1.0 / t).collect();
     let (st_mean, st_half) = mean_interval(&st_each, p.confidence);
@@ -612,12 +609,7 @@ fn summarise(input: &SummaryInput<'_>) -> Result<Summary, CaseError> {
         "| method | Re | D/Δx | W/D | status | St | St (periods) | St err | St err (ε) | Cd | Cd amp | Cl amp | Cl √2·rms | ω decay /D | particle-steps | wall s | ā | a_max | a₉₉ |\n| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"
     );
     for r in &rows {
-        let status = match &r.out.status {
-            CaseStatus::Completed => "ok".to_string(),
-            CaseStatus::Unstable { t, reason, .. } => {
-                format!("**unstable** at t = {} D/U ({reason})", fmt_sig(*t, 3))
-            }
-        };
+        let status = r.out.status.table_cell("t", " D/U");
         let o = r.out;
         let _ = writeln!(
             md,
@@ -791,12 +783,7 @@ fn summarise(input: &SummaryInput<'_>) -> Result<Summary, CaseError> {
                 .map(|s| s.rows.iter().map(|(_, v)| (v[0], v[2])).collect())
                 .unwrap_or_default();
             // The same low-pass as the crossing count: a quarter period at the measured St.
-            let st = get(r.out, "st");
-            let w = if st.is_finite() {
-                ((0.25 / (st * r.p.sample_dt)).round() as usize).max(1) | 1
-            } else {
-                1
-            };
+            let w = quarter_period_samples(get(r.out, "st"), r.p.sample_dt);
             let cl: Vec<f64> = pts.iter().map(|q| q.1).collect();
             let smooth = moving_average(&cl, w)
                 .into_iter()

@@ -75,14 +75,8 @@ fn params(case: &Case) -> Result<Params, InputError> {
     if !(6..=200).contains(&p.n) {
         return bad("n", format!("{} is outside 6..=200", p.n));
     }
-    if !(p.gain >= 0.0 && p.k_centre >= 0.0) {
-        return bad("gain", "gain and k_centre must be ≥ 0".into());
-    }
-    if p.k_centre > 0.0 && p.gain != 1.0 {
-        return bad(
-            "k_centre",
-            "k_centre > 0 derives the gain; leave gain at 1".into(),
-        );
+    if let Err((k, m)) = viscous::check_stretch(p.gain, p.k_centre, "k_centre") {
+        return bad(k, m);
     }
     let reach = p.numerics.a_max * p.numerics.h_over_dx;
     if (p.length_cells as f64) < 2.0 * 1.25 * reach {
@@ -365,12 +359,7 @@ fn summarise(input: &SummaryInput<'_>) -> Result<Summary, CaseError> {
         " --- |".repeat(taus.len())
     );
     for r in &rows {
-        let status = match &r.out.status {
-            CaseStatus::Completed => "ok".to_string(),
-            CaseStatus::Unstable { t, reason, .. } => {
-                format!("**unstable** at τ = {} ({reason})", fmt_sig(*t, 3))
-            }
-        };
+        let status = r.out.status.table_cell("τ", "");
         let cells: Vec<String> = taus
             .iter()
             .map(|t| fmt_sig(get(r.out, &format!("linf.{}", t.0)), 3))

@@ -341,12 +341,7 @@ fn summarise(input: &SummaryInput<'_>) -> Result<Summary, CaseError> {
         "| method | Re | jitter | nx | status | ν_eff/ν | Λ | E/E_exact | max\\|v\\|/exact | L1 | ā | clamped | ν_∥/ν | ν_⊥/ν | predicted ν_eff/ν | pairs | verdict |\n| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"
     );
     for r in &rows {
-        let status = match &r.out.status {
-            CaseStatus::Completed => "ok".to_string(),
-            CaseStatus::Unstable { t, reason, .. } => {
-                format!("**unstable** at t = {} ({reason})", fmt_sig(*t, 3))
-            }
-        };
+        let status = r.out.status.table_cell("t", "");
         let mut verdict = String::from("—");
         if r.p.method.is_esph() {
             let sph: Vec<(f64, f64, f64)> = {

@@ -49,6 +49,21 @@ pub fn method_key(group: &str, variant: Variant, gain: f64, k: f64) -> String {
     }
 }
 
+/// Range checks of an eSPH case's `gain` and the stretch `k` (named `k_key`) that derives it;
+/// `Err` names the key. `k > 0` replaces the gain, so the gain must then stay at 1.
+pub fn check_stretch(gain: f64, k: f64, k_key: &'static str) -> Result<(), (&'static str, String)> {
+    if !(gain >= 0.0 && k >= 0.0) {
+        return Err(("gain", format!("gain and {k_key} must be ≥ 0")));
+    }
+    if k > 0.0 && gain != 1.0 {
+        return Err((
+            k_key,
+            format!("{k_key} > 0 derives the gain; leave gain at 1"),
+        ));
+    }
+    Ok(())
+}
+
 /// A compared method.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
 #[serde(rename_all = "snake_case")]

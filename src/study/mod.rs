@@ -240,6 +240,22 @@ pub enum CaseStatus {
     },
 }
 
+impl CaseStatus {
+    /// The status as a report-table cell: `ok`, or `**unstable** at <time> = <t><unit>
+    /// (<reason>)` with `t` to three significant digits (e.g. `time = "τ"`, `unit = " D/U"`).
+    pub fn table_cell(&self, time: &str, unit: &str) -> String {
+        match self {
+            CaseStatus::Completed => "ok".to_string(),
+            CaseStatus::Unstable { t, reason, .. } => {
+                format!(
+                    "**unstable** at {time} = {}{unit} ({reason})",
+                    crate::report::fmt_sig(*t, 3)
+                )
+            }
+        }
+    }
+}
+
 /// One named metric value.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Metric {
