@@ -1,5 +1,5 @@
 //! Exact solutions the flow studies compare against, computed in code (the tabulated copies
-//! in `reference/` are checked against these by `tests/analytic.rs`).
+//! in `reference/` are checked against these by `tests/integration/analytic.rs`).
 //!
 //! Entry points: [`poiseuille::startup_velocity`], [`taylor_green::TaylorGreen`].
 

@@ -230,11 +230,15 @@ impl<const D: usize> FlowRun<D> {
     }
 
     /// Records the standard diagnostics ([`RunStats::record`]), `wall_particles` (the wall
-    /// and body particles the case held beside its fluid), the status, the method's full spec
-    /// and the VTK series into `out`.
+    /// and body particles the case held beside its fluid), the solver's wall time per pass
+    /// as `pass_wall_s.<pass>` (timings, like `wall_s`: never gated), the status, the method's
+    /// full spec and the VTK series into `out`.
     pub fn record(&self, out: &mut CaseOutput) {
         self.stats.record(self.n_fluid, out);
         out.metric("wall_particles", self.sim.particles().n_wall() as f64);
+        for (pass, time) in self.sim.times().entries() {
+            out.metric(format!("pass_wall_s.{pass}"), time.as_secs_f64());
+        }
         out.status = self.status.clone();
         out.method = Some(self.method.clone());
         out.vtk = self.vtk.as_ref().map(|v| v.link.clone());

@@ -3,7 +3,7 @@
 //!
 //! | metric | meaning |
 //! | --- | --- |
-//! | `steps`, `fluid_particles`, `particle_steps`, `pair_evaluations` | cost: steps taken, fluid particles, their product, neighbour pairs of fluid particles evaluated |
+//! | `steps`, `fluid_particles`, `particle_steps`, `pair_evaluations`, `neighbour_rebuilds` | cost: steps taken, fluid particles, their product, neighbour pairs of fluid particles evaluated, Verlet candidate rebuilds (full cell-grid searches) |
 //! | `dt_mean` | mean step |
 //! | `a_mean`, `a_clamped_fraction` | time means over steps of the mean `a` and of the fraction of particles at the cap `a_max` (eSPH; 1 and 0 for SPH) |
 //! | `a_mean_max`, `a_max`, `a_clamped_max` | the largest mean `a`, the largest `a` and the largest clamped fraction over the run |
@@ -25,6 +25,8 @@ pub struct RunStats {
     pub steps: u64,
     /// Neighbour pairs evaluated.
     pub pairs: u64,
+    /// Verlet candidate rebuilds (full cell-grid searches).
+    pub rebuilds: u64,
     /// `Σ Δt`.
     pub dt_sum: f64,
     /// `Σ mean a`.
@@ -54,6 +56,7 @@ impl Default for RunStats {
         Self {
             steps: 0,
             pairs: 0,
+            rebuilds: 0,
             dt_sum: 0.0,
             a_mean_sum: 0.0,
             a_mean_max: 1.0,
@@ -74,6 +77,7 @@ impl RunStats {
     pub fn add(&mut self, d: &StepDiagnostics) {
         self.steps += 1;
         self.pairs += d.pairs;
+        self.rebuilds += d.neighbour_rebuilds;
         self.dt_sum += d.dt;
         self.a_mean_sum += d.a_mean;
         self.a_mean_max = self.a_mean_max.max(d.a_mean);
@@ -98,6 +102,7 @@ impl RunStats {
         out.metric("fluid_particles", n_fluid as f64);
         out.metric("particle_steps", (self.steps * n_fluid as u64) as f64);
         out.metric("pair_evaluations", self.pairs as f64);
+        out.metric("neighbour_rebuilds", self.rebuilds as f64);
         out.metric("dt_mean", self.mean(self.dt_sum));
         out.metric("a_mean", self.mean(self.a_mean_sum));
         out.metric("a_mean_max", self.a_mean_max);

@@ -11,7 +11,7 @@
 //! [`KernelKind`], the serde name used in study files, which builds an [`AnyKernel`].
 //!
 //! Constants follow the table of `shared/design/esph-method.md` ("checked by symbolic
-//! integration"); the conformance tests in `tests/kernel_conformance.rs` re-derive them by
+//! integration"); the conformance tests in `tests/integration/kernel_conformance.rs` re-derive them by
 //! quadrature for every kernel and dimension.
 
 mod cubic_spline;

@@ -2,7 +2,7 @@
 //!
 //! To add a study: write `studies/<id>.toml`, write `src/studies/<id_with_underscores>.rs`
 //! with a type implementing [`Study`], and add it to [`REGISTRY`]. The
-//! test `tests/studies.rs` checks that every TOML has a study and every study a TOML, and runs
+//! test `tests/integration/studies.rs` checks that every TOML has a study and every study a TOML, and runs
 //! every study's `quick` profile.
 //!
 //! Entry points: [`registry`], [`find`].

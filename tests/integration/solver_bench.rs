@@ -1,5 +1,5 @@
 //! The dam-break throughput benchmark as an ignored test (prints the table; no timing
-//! thresholds): `cargo test --release --test solver_bench -- --ignored --nocapture`.
+//! thresholds): `cargo test --release --test integration solver_bench -- --ignored --nocapture`.
 //! Set `ESPH_BENCH_STEPS` to shorten it.
 
 use esph::bench::{BenchConfig, run_dam_break_bench};

@@ -3,9 +3,7 @@
 //! allowed; the project root comes from the working directory or `--root`, never from the
 //! build directory; `index.md` follows each study as it finishes.
 
-mod project;
-
-use project::{copy_dir, esph_ci, root};
+use crate::project::{copy_dir, esph_ci, root};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};

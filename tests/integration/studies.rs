@@ -8,7 +8,7 @@
 //! no script error, no page wider than the window, a section for every study; its screenshot is
 //! left in `target/tmp/index-screenshot-<width>.png`.
 
-mod browser;
+use crate::browser;
 
 use esph::study::spec::StudySpec;
 use std::collections::BTreeSet;

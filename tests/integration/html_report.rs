@@ -3,7 +3,7 @@
 //! page none. (The quick-suite test in `studies.rs` runs the same check on the real
 //! `index.html`.) Skips, saying so, where no Chromium can be had.
 
-mod browser;
+use crate::browser;
 
 use std::path::PathBuf;
 

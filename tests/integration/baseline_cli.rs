@@ -5,9 +5,7 @@
 //! gate cannot be fooled by editing its CSV (a tolerance set to `inf`, a deleted file), by
 //! `CI=false`, or by a bad pending file among good ones (`accept` is all or nothing).
 
-mod project;
-
-use project::{copy_dir, esph_ci, root};
+use crate::project::{copy_dir, esph_ci, root};
 use std::path::{Path, PathBuf};
 use std::process::Output;
 
