@@ -1,11 +1,18 @@
 //! The `esph` command line:
 //!
 //! - `esph list`
+//! - `esph cases <id>…|all [--profile P] [--set …] [--surface]` prints the key of every case
+//!   (`<study>/<hash>`, [`crate::study::cache::key`]), one per line;
 //! - `esph run <id>…|all [--profile quick|full] [--out DIR] [--jobs N] [--set key.path=value]…
-//!   [--surface] [--vtk [--vtk-every T]]` runs studies, then rewrites `DIR/summary/` and
-//!   `DIR/index.md` from every report on disk; `--vtk` writes a ParaView series of every flow
-//!   case into `DIR/vtk/<study>/<case>/`;
-//! - `esph report [--reports DIR]` rewrites the summary and the index without running;
+//!   [--surface] [--vtk [--vtk-every T]] [--fresh]` runs studies, reusing every case whose
+//!   result is in the case cache `DIR/.cache/` ([`crate::study::cache`]; `--fresh` recomputes,
+//!   `--vtk` bypasses it), then rewrites `DIR/summary/` and `DIR/index.md` from every report
+//!   on disk; `--vtk` writes a ParaView series of every flow case into
+//!   `DIR/vtk/<study>/<case>/`; `esph run --case KEY…` or `esph run <id>…|all --shard I/N`
+//!   runs only those cases into the cache and writes no report;
+//! - `esph report [<id>…|all [--profile P] [--set …] [--surface]] [--reports DIR]` writes the
+//!   studies' reports from the case cache alone (every case must be there), then rewrites the
+//!   summary and the index without running;
 //! - `esph bench [--steps N] [--threads 1,2] [--gain G] [--a-max A] [--dx DX] [--repeat N]
 //!   [--snapshots N --out DIR]` runs the dam-break throughput benchmark of issue 4
 //!   ([`crate::bench`]) and optionally writes VTK frames;
@@ -26,12 +33,17 @@
 //! number of cores unless `--force-jobs`; `--case-timeout S` stops a case after S seconds of
 //! wall time as a recorded result (`timed out`). `index.md` is rewritten after each study.
 //!
-//! Exit status: 0 when no check of any study fails (`run`; inconclusive checks are reported,
-//! not failed), or no gated metric regressed, went missing or has no accepted value
-//! (`baseline diff`); 1 when a check fails, a case errs, or the gate fails; 2 for bad usage or
-//! bad input (a malformed spec, an unknown key, a value outside its range, a case over the
-//! budget, a bad `--set`, an unwritable `--out`, a report of the wrong profile, `baseline
-//! accept` with `CI` set or a bad pending file), with every problem listed at once.
+//! `cases` and `report` validate as `run` does, without a memory budget (the machine that
+//! runs a case checks its own); a `--case` key that names no case is a usage error.
+//!
+//! Exit status: 0 when no check of any study fails (`run`, `report`; inconclusive checks are
+//! reported, not failed; `run --case`/`--shard` evaluate no check), or no gated metric
+//! regressed, went missing or has no accepted value (`baseline diff`); 1 when a check fails,
+//! a case errs, a case is missing from the cache (`report`), or the gate fails; 2 for bad
+//! usage or bad input (a malformed spec, an unknown key, a value outside its range, a case
+//! over the budget, a bad `--set`, an unwritable `--out`, a bad `--case` key or `--shard`, a
+//! report of the wrong profile, `baseline accept` with `CI` set or a bad pending file), with
+//! every problem listed at once.
 //!
 //! Entry points: [`Cli`], [`main_with`].
 
@@ -40,10 +52,15 @@ use crate::report::{fmt_num, fmt_sig};
 use crate::studies;
 use crate::study::baseline::{self, BASELINE_DIR, PendingFile, Status, StudyDiff};
 use crate::study::budget::{Budget, Estimate, fmt_bytes, parse_bytes};
+use crate::study::cache::{CacheMode, CaseKey, cache_dir, case_keys, parse_case_id};
 use crate::study::overrides::Override;
-use crate::study::runner::{RunError, RunOptions, project_root, run_study};
+use crate::study::runner::{
+    RunError, RunOptions, StudyResult, assemble_study, project_root, run_cases, run_study,
+};
 use crate::study::spec::StudySpec;
-use crate::study::validate::{Plan, RunRequest, spec_path, unknown_study, validate_run};
+use crate::study::validate::{
+    Plan, PreparedStudy, Problems, RunRequest, spec_path, unknown_study, validate_run,
+};
 use crate::study::{InputError, Study};
 use crate::summary::{SUMMARY_SPEC, SummarySpec, write_summary};
 use clap::{Parser, Subcommand};
@@ -98,10 +115,26 @@ pub enum Command {
         #[arg(long, default_value = "reports/bench-snapshots")]
         out: PathBuf,
     },
+    /// List the key of every case of the studies, one per line (`<study>/<hash>`), for
+    /// `esph run --case KEY`.
+    Cases(CasesArgs),
     /// Run studies and write their reports.
     Run(RunArgs),
-    /// Rewrite the cross-study summary and the index from the reports on disk.
+    /// Assemble study reports from the case cache (with study ids), then rewrite the
+    /// cross-study summary and the index from the reports on disk.
     Report {
+        /// Study ids, or `all`, whose reports are written from the case cache of the
+        /// reports directory (every case must be there); without ids, nothing is assembled.
+        studies: Vec<String>,
+        /// Profile the cases were run with.
+        #[arg(long, default_value = "quick", requires = "studies")]
+        profile: String,
+        /// The overrides the cases were run with (`key.path=value`, as for `esph run`).
+        #[arg(long = "set", value_name = "KEY=VALUE", value_parser = Override::parse, requires = "studies")]
+        set: Vec<Override>,
+        /// The cases were run with `--surface`.
+        #[arg(long, requires = "studies")]
+        surface: bool,
         /// Reports directory.
         #[arg(long, default_value = "reports")]
         reports: PathBuf,
@@ -207,11 +240,28 @@ fn find_studies(ids: &[String], all_allowed: bool) -> Result<Vec<&'static dyn St
         .collect()
 }
 
+/// `esph cases`'s options: which cases, resolved as `esph run` resolves them.
+#[derive(clap::Args, Debug)]
+pub struct CasesArgs {
+    /// Study ids, or `all`.
+    #[arg(required = true)]
+    pub studies: Vec<String>,
+    /// Profile.
+    #[arg(long, default_value = "quick")]
+    pub profile: String,
+    /// Override a parameter (as for `esph run`).
+    #[arg(long = "set", value_name = "KEY=VALUE", value_parser = Override::parse)]
+    pub set: Vec<Override>,
+    /// As for `esph run --surface`.
+    #[arg(long)]
+    pub surface: bool,
+}
+
 /// `esph run`'s options.
 #[derive(clap::Args, Debug)]
 pub struct RunArgs {
-    /// Study ids, or `all`.
-    #[arg(required = true)]
+    /// Study ids, or `all` (none with `--case`: a key names its study).
+    #[arg(required_unless_present = "case", conflicts_with = "case")]
     pub studies: Vec<String>,
     /// Profile: `quick` (seconds per study) or `full` (paper quality).
     #[arg(long, default_value = "quick")]
@@ -256,6 +306,28 @@ pub struct RunArgs {
     /// Simulated time between VTK frames (default: 50 frames a case); implies `--vtk`.
     #[arg(long, value_name = "T", value_parser = parse_sim_time)]
     pub vtk_every: Option<f64>,
+    /// Recompute every case instead of reusing its result from the case cache
+    /// (`<out>/.cache/`), and store the new results there.
+    #[arg(long)]
+    pub fresh: bool,
+    /// Run only the case with this key (as `esph cases` prints it, with the same
+    /// `--profile` and `--set`) into the case cache, writing no report (`esph report`
+    /// assembles it). Repeatable.
+    #[arg(long = "case", value_name = "KEY", conflicts_with = "shard")]
+    pub case: Vec<String>,
+    /// Run only shard I of N (1 ≤ I ≤ N) of the studies' cases, every N-th case in
+    /// `esph cases` order starting with the I-th, into the case cache, writing no report.
+    #[arg(long, value_name = "I/N", value_parser = parse_shard)]
+    pub shard: Option<(usize, usize)>,
+}
+
+fn parse_shard(s: &str) -> Result<(usize, usize), String> {
+    let bad = || format!("`{s}`: expected I/N with 1 ≤ I ≤ N, e.g. 2/8");
+    let (i, n) = s.split_once('/').ok_or_else(bad)?;
+    match (i.trim().parse::<usize>(), n.trim().parse::<usize>()) {
+        (Ok(i), Ok(n)) if 1 <= i && i <= n => Ok((i, n)),
+        _ => Err(bad()),
+    }
 }
 
 /// The worker-thread count: `--jobs`, at least 1 and at most the cores unless forced.
@@ -280,22 +352,49 @@ fn run(root: &Path, a: &RunArgs) -> ExitCode {
         budget.max_bytes = b;
     }
     budget.max_particles = a.max_particles;
+    let vtk = a.vtk || a.vtk_every.is_some();
+    let selecting = !a.case.is_empty() || a.shard.is_some();
+    let mut usage = Vec::new();
+    if let Err(e) = &jobs {
+        usage.push(e.clone());
+    }
+    if vtk && selecting {
+        usage.push(
+            "--vtk with --case or --shard: a run of selected cases only fills the case cache, \
+             which a VTK run bypasses; run the whole study with --vtk instead"
+                .into(),
+        );
+    }
+    let mut ids = a.studies.clone();
+    for key in &a.case {
+        match parse_case_id(key) {
+            Ok((study, _)) if !ids.iter().any(|i| i == study) => ids.push(study.to_string()),
+            Ok(_) => {}
+            Err(e) => usage.push(e),
+        }
+    }
     let request = RunRequest {
         root,
-        ids: &a.studies,
+        ids: &ids,
         profile: &a.profile,
         overrides: &a.set,
         surface: a.surface,
-        out: &a.out,
+        out: Some(&a.out),
         budget,
     };
-    let plan = match (validate_run(&request), jobs) {
-        (Ok(p), Ok(_)) => p,
-        (result, jobs) => {
+    let validated = validate_run(&request).and_then(|plan| {
+        let chosen = if selecting {
+            Some(select_cases(&plan, a)?)
+        } else {
+            None
+        };
+        Ok((plan, chosen))
+    });
+    let (plan, chosen) = match validated {
+        Ok(v) if usage.is_empty() => v,
+        result => {
             let mut problems = result.err().unwrap_or_default();
-            if let Err(e) = jobs {
-                problems.usage.insert(0, e);
-            }
+            problems.usage.splice(0..0, usage);
             eprintln!("{problems}");
             return ExitCode::from(2);
         }
@@ -304,19 +403,177 @@ fn run(root: &Path, a: &RunArgs) -> ExitCode {
         print_estimates(&plan, &budget);
         return ExitCode::SUCCESS;
     }
+    let cache = if vtk {
+        CacheMode::Off
+    } else if a.fresh {
+        CacheMode::Fresh(cache_dir(&a.out))
+    } else {
+        CacheMode::Reuse(cache_dir(&a.out))
+    };
     let options = RunOptions {
         root: root.to_path_buf(),
         budget,
         case_timeout: a.case_timeout.map(std::time::Duration::from_secs_f64),
-        vtk: a.vtk || a.vtk_every.is_some(),
+        vtk,
         vtk_every: a.vtk_every,
+        cache,
     };
     match rayon::ThreadPoolBuilder::new().num_threads(threads).build() {
-        Ok(pool) => pool.install(|| run_plan(root, &plan, &a.out, &options)),
+        Ok(pool) => pool.install(|| match &chosen {
+            Some(chosen) => run_selected(&plan, chosen, &a.out, &options),
+            None => run_plan(root, &plan, &a.out, &options),
+        }),
         Err(e) => {
             eprintln!("error: cannot start {threads} worker threads: {e}");
             ExitCode::from(1)
         }
+    }
+}
+
+/// The keys of every case of every study of a validated plan, in plan order.
+fn plan_keys(plan: &Plan) -> Result<Vec<Vec<CaseKey>>, Problems> {
+    let mut problems = Problems::default();
+    let mut keys = Vec::new();
+    for p in &plan.studies {
+        match case_keys(&p.spec) {
+            Ok(k) => keys.push(k),
+            Err(e) => {
+                problems.errors.push(e);
+                keys.push(Vec::new());
+            }
+        }
+    }
+    if problems.is_empty() {
+        Ok(keys)
+    } else {
+        Err(problems)
+    }
+}
+
+/// The cases `--case` or `--shard` select, as case indices per study of the plan. A key
+/// that names no case of its study (under this profile and these overrides) is a usage
+/// error.
+fn select_cases(plan: &Plan, a: &RunArgs) -> Result<Vec<Vec<usize>>, Problems> {
+    let keys = plan_keys(plan)?;
+    let mut chosen = vec![Vec::new(); plan.studies.len()];
+    if let Some((i, n)) = a.shard {
+        let all = keys
+            .iter()
+            .enumerate()
+            .flat_map(|(s, k)| (0..k.len()).map(move |c| (s, c)));
+        for (position, (s, c)) in all.enumerate() {
+            if position % n == i - 1 {
+                chosen[s].push(c);
+            }
+        }
+    }
+    let mut problems = Problems::default();
+    for id in &a.case {
+        let Ok((study, hash)) = parse_case_id(id) else {
+            continue;
+        };
+        let Some(s) = plan.studies.iter().position(|p| p.spec.id == study) else {
+            continue;
+        };
+        match keys[s].iter().position(|k| k.hash == hash) {
+            Some(c) if chosen[s].contains(&c) => {}
+            Some(c) => chosen[s].push(c),
+            None => problems
+                .usage
+                .push(unknown_key(id, &plan.studies[s], &a.profile)),
+        }
+    }
+    if problems.is_empty() {
+        Ok(chosen)
+    } else {
+        Err(problems)
+    }
+}
+
+/// The message for a `--case` key that names no case.
+fn unknown_key(id: &str, p: &PreparedStudy, profile: &str) -> String {
+    let sets: String = p
+        .spec
+        .overrides
+        .iter()
+        .map(|o| format!(" --set {o}"))
+        .collect();
+    format!(
+        "--case {id}: no case of {study} has this key with --profile {profile}{}; \
+         `esph cases {study} --profile {profile}{sets}` lists its {} keys (a key changes with \
+         the profile, the --set overrides, the study's spec, the method library, the reference \
+         files and the binary's sources)",
+        if sets.is_empty() {
+            " and no --set".to_string()
+        } else {
+            format!(" and{sets}")
+        },
+        p.spec.cases.len(),
+        study = p.spec.id,
+    )
+}
+
+/// `esph cases`: validates the studies as `esph run` does (with no memory budget: the
+/// machine that runs a case checks its own) and prints every case key.
+fn cases(root: &Path, a: &CasesArgs) -> ExitCode {
+    let request = RunRequest {
+        root,
+        ids: &a.studies,
+        profile: &a.profile,
+        overrides: &a.set,
+        surface: a.surface,
+        out: None,
+        budget: Budget::unlimited(),
+    };
+    match validate_run(&request).and_then(|plan| plan_keys(&plan)) {
+        Ok(keys) => {
+            for k in keys.iter().flatten() {
+                println!("{}", k.id());
+            }
+            ExitCode::SUCCESS
+        }
+        Err(problems) => {
+            eprintln!("{problems}");
+            ExitCode::from(2)
+        }
+    }
+}
+
+/// Runs the selected cases of each study into the cache; no report.
+fn run_selected(plan: &Plan, chosen: &[Vec<usize>], out: &Path, options: &RunOptions) -> ExitCode {
+    let mut failed = false;
+    if chosen.iter().all(Vec::is_empty) {
+        println!("no cases selected (the studies have fewer cases than shards)");
+    }
+    for (p, indices) in plan.studies.iter().zip(chosen) {
+        if indices.is_empty() {
+            continue;
+        }
+        let bar = progress_bar();
+        match run_cases(p.study, &p.spec, indices, out, &bar, options) {
+            Ok(r) => println!(
+                "{}: {} of {} cases: {} computed, {} cached -> {}",
+                r.id,
+                indices.len(),
+                p.spec.cases.len(),
+                r.computed,
+                r.cached,
+                r.dir.display()
+            ),
+            Err(e) => {
+                bar.abandon();
+                eprintln!("error: {}: {e}", p.spec.id);
+                if matches!(e, RunError::Input(_)) {
+                    return ExitCode::from(2);
+                }
+                failed = true;
+            }
+        }
+    }
+    if failed {
+        ExitCode::from(1)
+    } else {
+        ExitCode::SUCCESS
     }
 }
 
@@ -347,45 +604,52 @@ fn print_estimates(plan: &Plan, budget: &Budget) {
     }
 }
 
+/// One study's line (checks, time, cached cases, report), then each check that did not pass.
+fn print_result(r: &StudyResult) {
+    let pass = r.checks.iter().filter(|c| c.pass).count();
+    let inconclusive = r.checks.iter().filter(|c| c.inconclusive).count();
+    println!(
+        "{}: {pass}/{} checks pass{} ({:.1} s, {} of {} cases cached) -> {}",
+        r.id,
+        r.checks.len(),
+        if inconclusive > 0 {
+            format!(", {inconclusive} inconclusive")
+        } else {
+            String::new()
+        },
+        r.wall_s,
+        r.cached,
+        r.cases,
+        r.dir.join("report.md").display()
+    );
+    for c in r.checks.iter().filter(|c| !c.pass) {
+        println!(
+            "  {} {} [{}]: value {} vs {} {}{}",
+            if c.inconclusive {
+                "INCONCLUSIVE"
+            } else {
+                "FAIL"
+            },
+            c.check,
+            c.case,
+            c.value,
+            c.rule,
+            c.target,
+            c.note
+                .as_ref()
+                .map(|n| format!(" ({n})"))
+                .unwrap_or_default()
+        );
+    }
+}
+
 fn run_plan(root: &Path, plan: &Plan, out: &Path, options: &RunOptions) -> ExitCode {
     let mut failed = false;
     for p in &plan.studies {
         let bar = progress_bar();
         match run_study(p.study, &p.spec, out, &bar, options) {
             Ok(r) => {
-                let pass = r.checks.iter().filter(|c| c.pass).count();
-                let inconclusive = r.checks.iter().filter(|c| c.inconclusive).count();
-                println!(
-                    "{}: {pass}/{} checks pass{} ({:.1} s) -> {}",
-                    r.id,
-                    r.checks.len(),
-                    if inconclusive > 0 {
-                        format!(", {inconclusive} inconclusive")
-                    } else {
-                        String::new()
-                    },
-                    r.wall_s,
-                    r.dir.join("report.md").display()
-                );
-                for c in r.checks.iter().filter(|c| !c.pass) {
-                    println!(
-                        "  {} {} [{}]: value {} vs {} {}{}",
-                        if c.inconclusive {
-                            "INCONCLUSIVE"
-                        } else {
-                            "FAIL"
-                        },
-                        c.check,
-                        c.case,
-                        c.value,
-                        c.rule,
-                        c.target,
-                        c.note
-                            .as_ref()
-                            .map(|n| format!(" ({n})"))
-                            .unwrap_or_default()
-                    );
-                }
+                print_result(&r);
                 failed |= !r.passed();
             }
             Err(e) => {
@@ -447,7 +711,10 @@ fn write_study_index(project: &Path, out: &Path) -> Result<(), String> {
     write_index(out, &index)
 }
 
-fn report(project: &Path, reports: &Path) -> ExitCode {
+/// `esph report`: with study ids, each study's report assembled from the case cache of
+/// `reports` (validated as `esph run` validates, with no memory budget); then the summary
+/// and the index rewritten from the reports on disk.
+fn report(project: &Path, a: &ReportArgs<'_>) -> ExitCode {
     let summary = match SummarySpec::load(&project.join(SUMMARY_SPEC)) {
         Ok(s) => s,
         Err(e) => {
@@ -455,20 +722,82 @@ fn report(project: &Path, reports: &Path) -> ExitCode {
             return ExitCode::from(2);
         }
     };
-    if !reports.is_dir() {
+    let mut failed = false;
+    if !a.studies.is_empty() {
+        let request = RunRequest {
+            root: project,
+            ids: a.studies,
+            profile: a.profile,
+            overrides: a.set,
+            surface: a.surface,
+            out: Some(a.reports),
+            budget: Budget::unlimited(),
+        };
+        let plan = match validate_run(&request) {
+            Ok(p) => p,
+            Err(problems) => {
+                eprintln!("{problems}");
+                return ExitCode::from(2);
+            }
+        };
+        let options = RunOptions {
+            budget: Budget::unlimited(),
+            cache: CacheMode::Reuse(cache_dir(a.reports)),
+            ..RunOptions::new(project)
+        };
+        for p in &plan.studies {
+            match assemble_study(
+                p.study,
+                &p.spec,
+                a.reports,
+                &ProgressBar::hidden(),
+                &options,
+            ) {
+                Ok(r) => {
+                    print_result(&r);
+                    failed |= !r.passed();
+                    if let Err(e) = write_study_index(project, a.reports) {
+                        eprintln!("error: {e}");
+                        failed = true;
+                    }
+                }
+                Err(e) => {
+                    eprintln!("error: {}: {e}", p.spec.id);
+                    if matches!(e, RunError::Input(_)) {
+                        return ExitCode::from(2);
+                    }
+                    failed = true;
+                }
+            }
+        }
+        if !a.reports.is_dir() {
+            return ExitCode::from(1);
+        }
+    } else if !a.reports.is_dir() {
         eprintln!(
             "error: {}: no reports directory; `esph run all` writes it",
-            reports.display()
+            a.reports.display()
         );
         return ExitCode::from(2);
     }
-    match write_rollups(project, &summary, reports) {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("error: {e}");
-            ExitCode::from(1)
-        }
+    if let Err(e) = write_rollups(project, &summary, a.reports) {
+        eprintln!("error: {e}");
+        failed = true;
     }
+    if failed {
+        ExitCode::from(1)
+    } else {
+        ExitCode::SUCCESS
+    }
+}
+
+/// `esph report`'s arguments.
+struct ReportArgs<'a> {
+    studies: &'a [String],
+    profile: &'a str,
+    set: &'a [Override],
+    surface: bool,
+    reports: &'a Path,
 }
 
 /// `path` relative to the project directory when it is inside it (for messages).
@@ -691,7 +1020,23 @@ pub fn main_with(cli: Cli) -> ExitCode {
     match cli.command {
         Command::Bench { .. } => unreachable!("handled above"),
         Command::List => list(&root),
-        Command::Report { reports } => report(&root, &reports),
+        Command::Cases(args) => cases(&root, &args),
+        Command::Report {
+            studies,
+            profile,
+            set,
+            surface,
+            reports,
+        } => report(
+            &root,
+            &ReportArgs {
+                studies: &studies,
+                profile: &profile,
+                set: &set,
+                surface,
+                reports: &reports,
+            },
+        ),
         Command::Baseline { action } => match action {
             BaselineCommand::Diff {
                 studies,

@@ -15,6 +15,8 @@
 //!   `a(k)`, and pair rules.
 //! - [`quadrature`]: adaptive Gauss–Kronrod and ball integration (the normalisation oracle).
 //! - [`rng`]: SplitMix64, a version-stable seeded generator.
+//! - [`exact`]: serde for `f64` data that round-trips bit for bit, NaN and infinities
+//!   included (the case cache's entries).
 //! - [`particles`]: struct-of-arrays particle state (fluid, wall, probe), generic over `D`.
 //! - [`neighbour`]: cell-grid neighbour search (periodic, ellipsoid-aware, CSR lists in a fixed
 //!   order, thread-count independent) and its brute-force oracle.
@@ -37,12 +39,13 @@
 //! - [`report`]: markdown reports, CSV tables, figures (plotters, bundled font), the index.
 //! - [`summary`]: across studies — accuracy versus cost with Pareto fronts, eSPH/SPH cost
 //!   ratios, and the claims table, all driven by `studies/summary.toml`.
-//! - [`cli`]: `esph list | run | report | baseline diff | baseline accept`.
+//! - [`cli`]: `esph list | cases | run | report | baseline diff | baseline accept`.
 
 pub mod analytic;
 pub mod bench;
 pub mod cli;
 pub mod diagnostics;
+pub mod exact;
 pub mod harness;
 pub mod kernel;
 pub mod math;

@@ -67,7 +67,7 @@ fn validate(root: &Path, ids: &[String], overrides: &[Override]) -> (Result<(), 
         profile: "quick",
         overrides,
         surface: false,
-        out: &out,
+        out: Some(&out),
         budget: Budget {
             max_particles: None,
             max_bytes: 4.0 * 1024.0 * 1024.0 * 1024.0,

@@ -1,6 +1,7 @@
 //! The report of one study as a [`Document`]: question, set-up, methods, checks (with
 //! verdicts, references and the justification of each tolerance), results, figures, case
-//! status, provenance and the resolved parameters, so a reader can reproduce the run from the
+//! status, the case cache (each case's key, and which were reused), provenance and the
+//! resolved parameters, so a reader can reproduce the run from the
 //! report alone. `report.md` is its Markdown; the HTML section is written from the same
 //! document ([`super::html`]).
 //!
@@ -149,6 +150,7 @@ pub fn document(r: &StudyReport<'_>) -> Document {
         }
         d.push(Block::Table(t));
     }
+    case_cache(&mut d, r);
     methods_as_run(&mut d, r);
     let total_case_s: f64 = r
         .metrics
@@ -163,6 +165,10 @@ pub fn document(r: &StudyReport<'_>) -> Document {
     for (k, v) in [
         ("git revision", format!("`{}`", p.git_revision)),
         ("esph version", p.version.clone()),
+        (
+            "build (sources, compiler, profile)",
+            format!("`{}`", p.build),
+        ),
         ("profile", format!("`{}`", s.profile)),
         ("project root", format!("`{}`", p.root)),
         ("spec", format!("`{}`", s.file.display())),
@@ -191,6 +197,55 @@ pub fn document(r: &StudyReport<'_>) -> Document {
 /// Renders `report.md`.
 pub fn report(r: &StudyReport<'_>) -> String {
     document(r).markdown()
+}
+
+/// Which cases were reused from the case cache, with every case's key.
+fn case_cache(d: &mut Document, r: &StudyReport<'_>) {
+    d.push(Block::Heading(2, "Case cache".into()));
+    let cached = r.origins.iter().filter(|o| o.cached).count();
+    let n = r.origins.len();
+    let timed_out = r
+        .outputs
+        .iter()
+        .filter(|o| matches!(o.status, CaseStatus::TimedOut { .. }))
+        .count();
+    let mut text = match r.cache_dir {
+        Some(dir) if cached == 0 => format!(
+            "All {n} cases computed by this run and stored in the case cache `{}` under their \
+             keys (everything that decides a case: its resolved parameters, the method it runs, \
+             the reference files, the binary's build); a rerun reuses a case whose key is \
+             unchanged, `esph run --fresh` recomputes.",
+            dir.display()
+        ),
+        Some(dir) => format!(
+            "{cached} of {n} cases **cached**: reused from the case cache `{}`, where an earlier \
+             run stored them under the same key (resolved parameters, the method run, the \
+             reference files, the binary's build); a cached case keeps the metrics of the run \
+             that computed it, `wall_s` included. `esph run --fresh` recomputes every case.",
+            dir.display()
+        ),
+        None => format!(
+            "All {n} cases computed by this run; the case cache was not used (`--vtk`: only a \
+             run writes the frames)."
+        ),
+    };
+    if timed_out > 0 && r.cache_dir.is_some() {
+        text.push_str(&format!(
+            " Not stored: the {timed_out} that timed out (a timed-out case says nothing about \
+             the physics, and a longer budget may finish it)."
+        ));
+    }
+    d.push(Block::Paragraph(text));
+    let mut t = Table::new(&["case", "key", "result"]);
+    for (c, o) in r.cases.iter().zip(r.origins) {
+        let result = if o.cached { "cached" } else { "computed" };
+        t.row(vec![
+            c.label.clone().into(),
+            format!("`{}`", o.key).into(),
+            result.into(),
+        ]);
+    }
+    d.push(Block::Table(t));
 }
 
 /// The full resolved spec of every method the cases ran, each distinct spec once with the

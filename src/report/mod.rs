@@ -20,6 +20,7 @@ pub mod index;
 pub mod markdown;
 pub mod plot;
 
+use crate::study::cache::CaseOrigin;
 use crate::study::check::CheckRow;
 use crate::study::spec::ResolvedSpec;
 use crate::study::{Case, CaseOutput, Metric, Series, Summary};
@@ -38,6 +39,9 @@ pub struct Provenance {
     pub wall_s: f64,
     /// Crate version.
     pub version: String,
+    /// The binary's build identity, which case cache keys hold
+    /// ([`crate::study::cache::build_id`]).
+    pub build: String,
     /// The project root the specs and references were read from.
     pub root: String,
 }
@@ -50,6 +54,10 @@ pub struct StudyReport<'a> {
     pub cases: &'a [Case],
     /// Outputs in case order.
     pub outputs: &'a [CaseOutput],
+    /// Each case's key and whether its output was reused from the cache, in case order.
+    pub origins: &'a [CaseOrigin],
+    /// The case cache directory, when the run used one.
+    pub cache_dir: Option<&'a Path>,
     /// The study's summary.
     pub summary: &'a Summary,
     /// Every metric (case metrics including `wall_s`, then derived metrics).
@@ -136,10 +144,15 @@ fn provenance_rows(r: &StudyReport<'_>) -> Vec<(&'static str, String)> {
         ("spec_hash", r.spec.hash.clone()),
         ("git_revision", p.git_revision.clone()),
         ("version", p.version.clone()),
+        ("build", p.build.clone()),
         ("root", p.root.clone()),
         ("date_utc", p.date_utc.clone()),
         ("threads", p.threads.to_string()),
         ("wall_s", fmt_num(p.wall_s)),
+        (
+            "cached_cases",
+            r.origins.iter().filter(|o| o.cached).count().to_string(),
+        ),
     ]
 }
 

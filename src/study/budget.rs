@@ -97,6 +97,15 @@ impl Budget {
         }
     }
 
+    /// No limit, for commands that run no case (`esph cases`, `esph report`): the machine
+    /// that runs a case checks its own budget then.
+    pub fn unlimited() -> Self {
+        Self {
+            max_particles: None,
+            max_bytes: f64::INFINITY,
+        }
+    }
+
     /// `Err` with what is exceeded, when `e` does not fit (a NaN estimate never fits).
     pub fn check(&self, e: &Estimate) -> Result<(), String> {
         let mut over = Vec::new();

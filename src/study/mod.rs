@@ -13,7 +13,9 @@
 //! cases in parallel, each within its wall-clock budget, summarise, evaluate checks, write the
 //! report atomically), [`fit`] (least-squares slope with a confidence interval),
 //! [`baseline`] (regression gate against our own accepted numbers), [`methods`] (the method
-//! library `studies/methods.toml` and a study's `[parameters.methods]`), [`Progress`].
+//! library `studies/methods.toml` and a study's `[parameters.methods]`), [`cache`] (each
+//! case's result stored under a key of everything that decides it, reused by reruns and
+//! shared by the processes of a sweep), [`Progress`].
 //!
 //! Two verdicts, kept apart: a **check** compares a metric with a reference (analytic or
 //! published) under a physical tolerance and says pass/fail; a **baseline** compares it with
@@ -87,6 +89,7 @@
 
 pub mod baseline;
 pub mod budget;
+pub mod cache;
 pub mod check;
 pub mod fit;
 pub mod lines;
@@ -105,6 +108,7 @@ pub use progress::{CaseProgress, LINE_INTERVAL, Progress, VtkOptions};
 
 use crate::report::plot::{FieldPicture, Figure, HeatMap};
 use serde::de::DeserializeOwned;
+use serde::{Deserialize, Serialize};
 use std::fmt;
 use std::path::PathBuf;
 
@@ -295,7 +299,7 @@ impl fmt::Display for CaseError {
 impl std::error::Error for CaseError {}
 
 /// How a case ended.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub enum CaseStatus {
     /// Ran to the end.
     Completed,
@@ -303,6 +307,7 @@ pub enum CaseStatus {
     /// a result, reported, never a panic.
     Unstable {
         /// Simulated time at which it stopped.
+        #[serde(with = "crate::exact")]
         t: f64,
         /// Step at which it stopped.
         step: u64,
@@ -313,10 +318,12 @@ pub enum CaseStatus {
     /// result that says nothing about the physics.
     TimedOut {
         /// Simulated time reached.
+        #[serde(with = "crate::exact")]
         t: f64,
         /// Steps taken.
         step: u64,
         /// The budget, seconds.
+        #[serde(with = "crate::exact")]
         limit_s: f64,
     },
 }
@@ -375,13 +382,14 @@ pub struct Metric {
 
 /// A long-format table written as `series_<name>.csv` with header `case,<columns…>`.
 /// Column names carry units, e.g. `t [s]`.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Series {
     /// File stem after `series_`.
     pub name: String,
     /// Column names after `case`.
     pub columns: Vec<String>,
     /// (case label, values) rows; each row has `columns.len()` values.
+    #[serde(with = "crate::exact")]
     pub rows: Vec<(String, Vec<f64>)>,
 }
 
@@ -402,7 +410,7 @@ impl Series {
 }
 
 /// The full resolved spec of the method a case ran, printed in the report.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct MethodRecord {
     /// The method library id.
     pub id: String,
@@ -412,10 +420,12 @@ pub struct MethodRecord {
     pub toml: String,
 }
 
-/// What one case produces.
-#[derive(Clone, Debug, PartialEq)]
+/// What one case produces. It serialises exactly ([`crate::exact`]): the case cache
+/// ([`cache`]) stores it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct CaseOutput {
     /// Metrics of this case, in the order recorded (`wall_s` is added by the runner).
+    #[serde(with = "crate::exact")]
     pub metrics: Vec<(String, f64)>,
     /// Series rows of this case (rows carry the case label).
     pub series: Vec<Series>,

@@ -1,15 +1,22 @@
 //! Running a resolved study: validate it ([`super::validate::check_study`]), run the cases in
 //! parallel (rayon, results collected in case order so nothing depends on the thread count),
-//! each with its wall-clock budget, summarise, evaluate the checks, and write the report
-//! atomically (into `DIR/.<id>.partial-<pid>`, renamed to `DIR/<id>` only when every file is
-//! written: a report is whole or absent). Leftovers of an interrupted earlier run of the same
+//! each with its wall-clock budget — or reuse a case's result from the case cache
+//! ([`super::cache`]) when its key matches — summarise, evaluate the checks, and write the
+//! report atomically (into `DIR/.<id>.partial-<pid>`, renamed to `DIR/<id>` only when every
+//! file is written: a report is whole or absent). Leftovers of an interrupted earlier run of the same
 //! study (a `.partial-<pid>` or `.old-<pid>` of a process that is gone) are removed first,
 //! and a report that an interruption left only as `.old-<pid>` is put back.
 //!
-//! Entry points: [`run_study`], [`RunOptions`], [`StudyResult`], [`RunError`],
+//! A sweep spread over processes runs in two steps: [`run_cases`] runs a subset of a study's
+//! cases into the cache and writes no report; [`assemble_study`] writes the report from the
+//! cache alone once every case is there.
+//!
+//! Entry points: [`run_study`], [`run_cases`], [`assemble_study`], [`RunOptions`],
+//! [`StudyResult`], [`CasesRun`], [`RunError`],
 //! [`project_root`], [`git_revision`], [`write_atomically`].
 
 use super::budget::Budget;
+use super::cache::{self, CacheMode, CaseKey, CaseOrigin, build_id, case_keys};
 use super::check::{CaseOutcomes, CheckRow, evaluate};
 use super::spec::ResolvedSpec;
 use super::validate::{Problems, check_study};
@@ -30,6 +37,11 @@ pub enum RunError {
     Case(CaseError),
     /// The report could not be written (exit status 1).
     Output(String),
+    /// A case cache entry could not be written, or the cache is off where it is needed
+    /// (exit status 1).
+    Cache(String),
+    /// A report assembled from the cache lacks cases (exit status 1).
+    Missing(String),
 }
 
 impl fmt::Display for RunError {
@@ -38,6 +50,8 @@ impl fmt::Display for RunError {
             RunError::Input(e) => write!(f, "{e}"),
             RunError::Case(e) => write!(f, "{e}"),
             RunError::Output(e) => write!(f, "writing report: {e}"),
+            RunError::Cache(e) => write!(f, "case cache: {e}"),
+            RunError::Missing(e) => write!(f, "{e}"),
         }
     }
 }
@@ -55,6 +69,10 @@ pub struct StudyResult {
     pub checks: Vec<CheckRow>,
     /// Wall time, seconds.
     pub wall_s: f64,
+    /// Cases in the report.
+    pub cases: usize,
+    /// Of them, reused from the case cache.
+    pub cached: usize,
 }
 
 impl StudyResult {
@@ -78,10 +96,12 @@ pub struct RunOptions {
     pub vtk: bool,
     /// Simulated time between VTK frames (`--vtk-every`; `None`: 50 frames a case).
     pub vtk_every: Option<f64>,
+    /// How cases use the case cache ([`cache`]).
+    pub cache: CacheMode,
 }
 
 impl RunOptions {
-    /// Options for `root` with the machine's default budget and no time limit.
+    /// Options for `root` with the machine's default budget, no time limit and no cache.
     pub fn new(root: &Path) -> Self {
         Self {
             root: root.to_path_buf(),
@@ -89,6 +109,7 @@ impl RunOptions {
             case_timeout: None,
             vtk: false,
             vtk_every: None,
+            cache: CacheMode::Off,
         }
     }
 }
@@ -142,7 +163,8 @@ pub fn git_revision(dir: &Path) -> String {
     }
 }
 
-/// Runs every case, summarises, evaluates the checks and writes `out_dir/<id>/`.
+/// Runs every case (or reuses its cached result, [`RunOptions::cache`]), summarises,
+/// evaluates the checks and writes `out_dir/<id>/`.
 pub fn run_study(
     study: &dyn Study,
     spec: &ResolvedSpec,
@@ -152,7 +174,133 @@ pub fn run_study(
 ) -> Result<StudyResult, RunError> {
     let start = Instant::now();
     check_study(study, spec, &options.budget).map_err(RunError::Input)?;
-    bar.set_length(spec.cases.len() as u64);
+    let keys = case_keys(spec).map_err(|e| RunError::Input(e.into()))?;
+    let all: Vec<usize> = (0..spec.cases.len()).collect();
+    let obtained = obtain(study, spec, &keys, &all, out_dir, bar, options)?;
+    let cases = obtained
+        .into_iter()
+        .zip(&keys)
+        .map(|((output, cached), key)| {
+            let origin = CaseOrigin {
+                key: key.id(),
+                cached,
+            };
+            (output, origin)
+        })
+        .collect();
+    write_report(study, spec, cases, out_dir, bar, options, start)
+}
+
+/// What [`run_cases`] did for one study.
+#[derive(Debug)]
+pub struct CasesRun {
+    /// Study id.
+    pub id: String,
+    /// Cases computed (and stored).
+    pub computed: usize,
+    /// Cases whose entry was already in the cache.
+    pub cached: usize,
+    /// The study's directory in the cache.
+    pub dir: PathBuf,
+}
+
+/// Runs the cases `indices` of a study into the cache (reusing the entries already there
+/// unless [`CacheMode::Fresh`]) and writes no report: one shard of a sweep spread over
+/// processes, assembled later by [`assemble_study`]. The cache must not be
+/// [`CacheMode::Off`].
+pub fn run_cases(
+    study: &dyn Study,
+    spec: &ResolvedSpec,
+    indices: &[usize],
+    out_dir: &Path,
+    bar: &ProgressBar,
+    options: &RunOptions,
+) -> Result<CasesRun, RunError> {
+    check_study(study, spec, &options.budget).map_err(RunError::Input)?;
+    let Some(dir) = options.cache.dir() else {
+        return Err(RunError::Cache(
+            "off, but running selected cases stores them there".into(),
+        ));
+    };
+    let keys = case_keys(spec).map_err(|e| RunError::Input(e.into()))?;
+    let obtained = obtain(study, spec, &keys, indices, out_dir, bar, options)?;
+    bar.finish_and_clear();
+    let cached = obtained.iter().filter(|(_, c)| *c).count();
+    Ok(CasesRun {
+        id: spec.id.clone(),
+        computed: obtained.len() - cached,
+        cached,
+        dir: dir.join(&spec.id),
+    })
+}
+
+/// Writes `out_dir/<id>/` from the cache alone, running nothing: every case must have an
+/// entry ([`RunError::Missing`] lists those that do not). The report is the one
+/// [`run_study`] writes when it finds every case cached.
+pub fn assemble_study(
+    study: &dyn Study,
+    spec: &ResolvedSpec,
+    out_dir: &Path,
+    bar: &ProgressBar,
+    options: &RunOptions,
+) -> Result<StudyResult, RunError> {
+    let start = Instant::now();
+    check_study(study, spec, &options.budget).map_err(RunError::Input)?;
+    let Some(dir) = options.cache.dir() else {
+        return Err(RunError::Cache(
+            "off, but a report is assembled from it".into(),
+        ));
+    };
+    let keys = case_keys(spec).map_err(|e| RunError::Input(e.into()))?;
+    let mut cases = Vec::with_capacity(keys.len());
+    let mut missing = Vec::new();
+    for key in &keys {
+        match cache::store::load(dir, key) {
+            Ok(Some(o)) => cases.push((
+                o,
+                CaseOrigin {
+                    key: key.id(),
+                    cached: true,
+                },
+            )),
+            Ok(None) => missing.push(key.id()),
+            Err(e) => missing.push(format!("{} (unreadable: {e})", key.id())),
+        }
+    }
+    if !missing.is_empty() {
+        return Err(RunError::Missing(format!(
+            "{} of {} cases are not in the cache {}: {}{}; run them with `esph run --case KEY` \
+             (same --profile and --set), or run the study",
+            missing.len(),
+            keys.len(),
+            dir.display(),
+            missing[..missing.len().min(MISSING_LISTED)].join(", "),
+            if missing.len() > MISSING_LISTED {
+                ", …"
+            } else {
+                ""
+            }
+        )));
+    }
+    write_report(study, spec, cases, out_dir, bar, options, start)
+}
+
+/// At most this many missing keys are listed by [`assemble_study`].
+const MISSING_LISTED: usize = 5;
+
+/// The output of each case of `indices`, in that order, with whether it came from the
+/// cache: looked up first unless the cache is off or fresh; run otherwise (in parallel, with
+/// `wall_s` added), and stored unless the cache is off or the case timed out.
+fn obtain(
+    study: &dyn Study,
+    spec: &ResolvedSpec,
+    keys: &[CaseKey],
+    indices: &[usize],
+    out_dir: &Path,
+    bar: &ProgressBar,
+    options: &RunOptions,
+) -> Result<Vec<(CaseOutput, bool)>, RunError> {
+    bar.set_length(indices.len() as u64);
     bar.set_prefix(spec.id.clone());
     let vtk = options.vtk.then(|| VtkOptions {
         dir: out_dir.join("vtk").join(&spec.id),
@@ -162,24 +310,54 @@ pub fn run_study(
     let progress = Progress::new(bar.clone())
         .with_vtk(vtk)
         .with_case_timeout(options.case_timeout);
-    let results: Vec<Result<CaseOutput, CaseError>> = spec
-        .cases
+    let reuse = match &options.cache {
+        CacheMode::Reuse(d) => Some(d.as_path()),
+        CacheMode::Off | CacheMode::Fresh(_) => None,
+    };
+    let results: Vec<Result<(CaseOutput, bool), RunError>> = indices
         .par_iter()
-        .map(|case| {
+        .map(|&i| {
+            let (case, key) = (&spec.cases[i], &keys[i]);
+            if let Some(dir) = reuse {
+                match cache::store::load(dir, key) {
+                    Ok(Some(o)) => {
+                        bar.inc(1);
+                        return Ok((o, true));
+                    }
+                    Ok(None) => {}
+                    Err(e) => bar.suspend(|| {
+                        eprintln!("warning: ignoring a damaged cache entry ({e}); running the case")
+                    }),
+                }
+            }
             let t0 = Instant::now();
             let out = study.run_case(case, &progress);
             bar.inc(1);
-            out.map(|mut o| {
-                o.metric("wall_s", t0.elapsed().as_secs_f64());
-                o
-            })
+            let mut out = out.map_err(RunError::Case)?;
+            out.metric("wall_s", t0.elapsed().as_secs_f64());
+            if let Some(dir) = options.cache.dir()
+                && !matches!(out.status, CaseStatus::TimedOut { .. })
+            {
+                cache::store::store(dir, key, &out).map_err(RunError::Cache)?;
+            }
+            Ok((out, false))
         })
         .collect();
-    let outputs: Vec<CaseOutput> = results
-        .into_iter()
-        .collect::<Result<_, _>>()
-        .map_err(RunError::Case)?;
+    results.into_iter().collect()
+}
 
+/// Summarises the output of every case (in case order, with where it came from), evaluates
+/// the checks and writes `out_dir/<id>/`.
+fn write_report(
+    study: &dyn Study,
+    spec: &ResolvedSpec,
+    cases: Vec<(CaseOutput, CaseOrigin)>,
+    out_dir: &Path,
+    bar: &ProgressBar,
+    options: &RunOptions,
+    start: Instant,
+) -> Result<StudyResult, RunError> {
+    let (outputs, origins): (Vec<CaseOutput>, Vec<CaseOrigin>) = cases.into_iter().unzip();
     let mut metrics = Vec::new();
     for (case, out) in spec.cases.iter().zip(&outputs) {
         let mut seen = std::collections::HashSet::new();
@@ -236,12 +414,15 @@ pub fn run_study(
         threads: rayon::current_num_threads(),
         wall_s: start.elapsed().as_secs_f64(),
         version: env!("CARGO_PKG_VERSION").to_string(),
+        build: build_id().to_string(),
         root: options.root.display().to_string(),
     };
     let rep = StudyReport {
         spec,
         cases: &spec.cases,
         outputs: &outputs,
+        origins: &origins,
+        cache_dir: options.cache.dir(),
         summary: &summary,
         metrics: &metrics,
         checks: &checks,
@@ -255,6 +436,8 @@ pub fn run_study(
         dir,
         checks,
         wall_s: provenance.wall_s,
+        cases: origins.len(),
+        cached: origins.iter().filter(|o| o.cached).count(),
     })
 }
 

@@ -102,8 +102,8 @@ pub struct RunRequest<'a> {
     pub overrides: &'a [Override],
     /// `--surface`.
     pub surface: bool,
-    /// The output directory.
-    pub out: &'a Path,
+    /// The output directory (`None`: nothing is written, as for `esph cases`).
+    pub out: Option<&'a Path>,
     /// The per-case budget.
     pub budget: Budget,
 }
@@ -200,7 +200,7 @@ pub fn validate_run(req: &RunRequest<'_>) -> Result<Plan, Problems> {
     if let Err(e) = &summary {
         problems.errors.push(e.clone());
     }
-    if let Err(e) = check_writable(req.out) {
+    if let Some(Err(e)) = req.out.map(check_writable) {
         problems.usage.push(e);
     }
     match summary {

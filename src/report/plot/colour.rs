@@ -106,7 +106,7 @@ impl Marker {
 }
 
 /// A map from a value to a colour.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub enum ColourMap {
     /// Viridis: dark blue (low) → green → yellow (high). For magnitudes.
     Sequential,

@@ -17,35 +17,48 @@ use super::chart::{
 use super::colour::{ColourMap, Dash};
 use super::{Axis, Scale};
 use plotters::prelude::*;
+use serde::{Deserialize, Serialize};
 use std::path::Path;
 
 const BODY_GREY: RGBColor = RGBColor(130, 130, 130);
 /// Grid cells without a value.
 const NO_VALUE: RGBColor = RGBColor(215, 215, 215);
 
-/// One layer of a picture, drawn in order.
-#[derive(Clone, Debug, PartialEq)]
+/// plotters' colour, serialised as its three channels (a picture is part of a case's output,
+/// which the case cache stores).
+#[derive(Serialize, Deserialize)]
+#[serde(remote = "RGBColor")]
+struct Rgb(u8, u8, u8);
+
+/// One layer of a picture, drawn in order. Numbers serialise exactly ([`crate::exact`]).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub enum Layer {
     /// Cells of a regular grid coloured by value; cell `(i, j)` covers
     /// `[x₀ + i·Δx, x₀ + (i+1)·Δx] × [y₀ + j·Δy, y₀ + (j+1)·Δy]` and has value
     /// `values[j·nx + i]`; cells with a non-finite value are light grey (legend: no value).
     Grid {
         /// `(x₀, y₀)`.
+        #[serde(with = "crate::exact")]
         origin: (f64, f64),
         /// `(Δx, Δy)`.
+        #[serde(with = "crate::exact")]
         spacing: (f64, f64),
         /// `(nx, ny)`.
         n: (usize, usize),
         /// Row-major values.
+        #[serde(with = "crate::exact")]
         values: Vec<f64>,
     },
     /// Particles of diameter `diameter` coloured by value.
     Particles {
         /// Positions.
+        #[serde(with = "crate::exact")]
         points: Vec<(f64, f64)>,
         /// One value per particle.
+        #[serde(with = "crate::exact")]
         values: Vec<f64>,
         /// Drawn diameter, in axis units.
+        #[serde(with = "crate::exact")]
         diameter: f64,
     },
     /// Particles of one colour (walls, the particles under a contour).
@@ -53,10 +66,13 @@ pub enum Layer {
         /// Legend label.
         label: String,
         /// Positions.
+        #[serde(with = "crate::exact")]
         points: Vec<(f64, f64)>,
         /// Drawn diameter, in axis units.
+        #[serde(with = "crate::exact")]
         diameter: f64,
         /// Colour.
+        #[serde(with = "Rgb")]
         colour: RGBColor,
     },
     /// A filled grey disc (a body).
@@ -64,8 +80,10 @@ pub enum Layer {
         /// Legend label.
         label: String,
         /// Centre.
+        #[serde(with = "crate::exact")]
         centre: (f64, f64),
         /// Radius, axis units.
+        #[serde(with = "crate::exact")]
         radius: f64,
     },
     /// The dashed outline of an axis-aligned rectangle (a zone such as a sponge).
@@ -73,6 +91,7 @@ pub enum Layer {
         /// Legend label.
         label: String,
         /// Two opposite corners.
+        #[serde(with = "crate::exact")]
         corners: ((f64, f64), (f64, f64)),
     },
     /// Polylines (contours), solid or dashed.
@@ -80,8 +99,10 @@ pub enum Layer {
         /// Legend label.
         label: String,
         /// The polylines.
+        #[serde(with = "crate::exact")]
         lines: Vec<Vec<(f64, f64)>>,
         /// Colour.
+        #[serde(with = "Rgb")]
         colour: RGBColor,
         /// Dashed (references) or solid.
         dashed: bool,
@@ -89,20 +110,21 @@ pub enum Layer {
 }
 
 /// The value particles and grid cells are coloured by.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ColourScale {
     /// Quantity, e.g. `ω D/U`.
     pub label: String,
     /// Unit (`1` for dimensionless).
     pub unit: String,
     /// Values mapped to the ends of the colour map (outside: clamped, marked on the bar).
+    #[serde(with = "crate::exact")]
     pub range: (f64, f64),
     /// The map.
     pub map: ColourMap,
 }
 
 /// A picture in physical coordinates: `<name>.svg` / `<name>.png`.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct FieldPicture {
     /// File stem (`[A-Za-z0-9_.-]+`).
     pub name: String,

@@ -52,7 +52,7 @@ fn register_font() {
 }
 
 /// Axis scale.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub enum Scale {
     /// Linear.
     Linear,
@@ -61,7 +61,7 @@ pub enum Scale {
 }
 
 /// One axis.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Axis {
     /// Quantity, e.g. `Δx`.
     pub label: String,
