@@ -18,8 +18,8 @@
 //!   ```
 //!
 //!   A metric belongs to the first entry that selects it. An entry that selects nothing in a
-//!   run is an error (a typo must not silently gate nothing); `wall_s` cannot be selected
-//!   (it is not deterministic).
+//!   run is an error (a typo must not silently gate nothing); the wall-clock timings (`wall_s`,
+//!   the per-pass `pass_wall_s.<pass>`) cannot be selected (they are not deterministic).
 //! - **The accepted numbers**: `tests/baselines/<id>.<profile>.csv` with header
 //!   `case,metric,value,abs_tol,rel_tol`, written only by `esph baseline accept`. Only the
 //!   values are read as the contract: the tolerances and the list of gated metrics are the
@@ -98,10 +98,13 @@ impl BaselineSpec {
                 return Err(format!("`{name}` = {t} must be finite and ≥ 0"));
             }
         }
-        if glob(&self.metric, "wall_s") {
+        if let Some(timing) = ["wall_s", "pass_wall_s.forces"]
+            .into_iter()
+            .find(|t| glob(&self.metric, t))
+        {
             return Err(format!(
-                "`metric = \"{}\"` selects `wall_s`, which is not deterministic; gate a \
-                 deterministic cost such as `pair_evaluations` instead",
+                "`metric = \"{}\"` selects `{timing}`, a wall-clock timing, which is not \
+                 deterministic; gate a deterministic cost such as `pair_evaluations` instead",
                 self.metric
             ));
         }

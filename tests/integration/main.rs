@@ -11,6 +11,7 @@
 mod analytic;
 mod baseline_cli;
 mod browser;
+mod cache_cli;
 mod confined_terms;
 mod density_diffusion;
 mod ellipsoid;
