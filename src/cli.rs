@@ -107,6 +107,14 @@ pub enum Command {
         /// Runs per (method, threads); the fastest is reported.
         #[arg(long, default_value_t = 1)]
         repeat: usize,
+        /// Instead of the fixed scene, the size-scaling table: the dam break at these fluid
+        /// particle counts (comma separated, e.g. `2000,50000,500000`; `Δx = sqrt(2/N)`,
+        /// `Δt` at a fixed CFL number), `--work` particle-steps per run.
+        #[arg(long, value_delimiter = ',')]
+        sizes: Vec<usize>,
+        /// With `--sizes`: fluid particle-steps per run (steps = work / N, 10 to `--steps`).
+        #[arg(long, default_value_t = 1e7)]
+        work: f64,
         /// After the timed runs, rerun SPH and eSPH untimed writing this many VTK frames
         /// (`.vtu` + `.pvd`) each.
         #[arg(long, default_value_t = 0)]
@@ -962,10 +970,40 @@ fn baseline_accept(project: &Path, ids: &[String], profile: &str) -> ExitCode {
     }
 }
 
-fn bench(config: crate::bench::BenchConfig, snapshots: u64, out: &Path) -> ExitCode {
+fn bench(
+    config: crate::bench::BenchConfig,
+    sizes: Vec<usize>,
+    work: f64,
+    snapshots: u64,
+    out: &Path,
+) -> ExitCode {
     if config.threads.contains(&0) || config.steps == 0 || !(config.dx > 0.0 && config.dx < 0.5) {
         eprintln!("error: --threads must be ≥ 1, --steps ≥ 1, 0 < --dx < 0.5");
         return ExitCode::from(2);
+    }
+    if !sizes.is_empty() {
+        if sizes.iter().any(|&n| !(100..=5_000_000).contains(&n))
+            || !(work.is_finite() && (1e3..=1e10).contains(&work))
+        {
+            eprintln!(
+                "error: --sizes must be in [100, 5000000] fluid particles, --work in [1e3, 1e10]"
+            );
+            return ExitCode::from(2);
+        }
+        let scaling = crate::bench::scaling::ScalingConfig {
+            sizes,
+            work,
+            max_steps: config.steps,
+            threads: config.threads.clone(),
+            stretch: crate::smoothing::Stretch {
+                gain: config.gain,
+                a_max: config.a_max,
+            },
+            repeat: config.repeat,
+            ..Default::default()
+        };
+        println!("{}", crate::bench::scaling::run_scaling_bench(&scaling));
+        return ExitCode::SUCCESS;
     }
     println!("{}", crate::bench::run_dam_break_bench(&config));
     if snapshots > 0 {
@@ -993,6 +1031,8 @@ pub fn main_with(cli: Cli) -> ExitCode {
         a_max,
         dx,
         repeat,
+        sizes,
+        work,
         snapshots,
         out,
     } = cli.command
@@ -1006,6 +1046,8 @@ pub fn main_with(cli: Cli) -> ExitCode {
                 a_max,
                 repeat,
             },
+            sizes,
+            work,
             snapshots,
             &out,
         );

@@ -15,8 +15,12 @@
 //! density over-counts (the lattice bias of `shared/design/esph-method.md`): compression
 //! passes 20 % and the run ends as unstable. The default gain keeps the run complete.
 //!
+//! The same scene at several sizes (`esph bench --sizes`) is [`scaling`].
+//!
 //! Entry points: [`BenchConfig`], [`run_dam_break_bench`], [`BenchTable`] (prints as
 //! markdown), [`bench_scene`], [`bench_method`].
+
+pub mod scaling;
 
 use crate::diagnostics::Outcome;
 use crate::kernel::KernelKind;
@@ -97,8 +101,19 @@ pub fn bench_method(esph: Option<Stretch>) -> Method {
 
 /// The bench's run parameters: fixed `Δt = 1.8e-4`, free-slip walls, symplectic Euler.
 pub fn bench_config() -> RunConfig {
+    bench_config_at(REFERENCE_DX)
+}
+
+/// The spacing of the reference scene (2 211 fluid particles).
+pub const REFERENCE_DX: f64 = 0.03;
+
+/// [`bench_config`] at spacing `dx`: `Δt = 1.8e-4·dx/0.03`, the same acoustic CFL number
+/// `c₀Δt/h = 0.094` at every size (exactly `1.8e-4` at `dx = 0.03`).
+pub fn bench_config_at(dx: f64) -> RunConfig {
     RunConfig {
-        step: StepControl::Fixed { dt: 1.8e-4 },
+        step: StepControl::Fixed {
+            dt: 1.8e-4 * (dx / REFERENCE_DX),
+        },
         wall: WallCondition::FreeSlip,
         ..RunConfig::default()
     }
@@ -179,7 +194,8 @@ pub fn run_case(method: Method, threads: usize, config: &BenchConfig) -> BenchRo
         .expect("rayon pool");
     pool.install(|| {
         let scene = bench_scene(config.dx);
-        let mut sim = Simulation::new(method, scene, bench_config()).expect("bench solver");
+        let mut sim =
+            Simulation::new(method, scene, bench_config_at(config.dx)).expect("bench solver");
         let fluid = sim.particles().n_fluid();
         let particles = sim.particles().n_sources();
         let (mut pairs, mut a_sum, mut a_max, mut clamped, mut rebuilds) =
@@ -236,7 +252,7 @@ pub fn write_dam_break_snapshots(
     };
     let mut written = Vec::new();
     for method in [bench_method(None), bench_method(Some(stretch))] {
-        let mut sim = Simulation::new(method, bench_scene(config.dx), bench_config())
+        let mut sim = Simulation::new(method, bench_scene(config.dx), bench_config_at(config.dx))
             .map_err(std::io::Error::other)?;
         let mut writer = crate::vtk::SnapshotWriter::new(dir, method.name())?;
         writer.write(0.0, sim.particles())?;
