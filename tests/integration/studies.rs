@@ -205,10 +205,22 @@ fn quick_profiles_run_and_pass() {
     }
     accuracy_gate(&out);
     html_report_renders(&out);
+    // The case cache (`<out>/.cache`) stays, by design; anything else hidden is a leftover
+    // of a report written in a temporary directory.
+    let cache = esph::study::cache::cache_dir(&out);
+    assert!(
+        cache.is_dir(),
+        "the run stores its cases in {}",
+        cache.display()
+    );
     let leftovers: Vec<_> = std::fs::read_dir(&out)
         .unwrap()
-        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .filter(|n| n.starts_with('.'))
+        .map(|e| e.unwrap().path())
+        .filter(|p| {
+            p != &cache
+                && p.file_name()
+                    .is_some_and(|n| n.to_string_lossy().starts_with('.'))
+        })
         .collect();
     assert!(leftovers.is_empty(), "temporary files left: {leftovers:?}");
     std::fs::remove_dir_all(&out).unwrap();
