@@ -6,7 +6,7 @@
 //! metrics of one run; bad keys and shards are usage errors (exit status 2) found before
 //! anything runs; a damaged entry is recomputed; a case that timed out is not stored.
 
-use crate::project::{copy_dir, esph_ci, root};
+use crate::project::{edit, esph_ci, scratch_project};
 use std::path::{Path, PathBuf};
 use std::process::Output;
 
@@ -32,17 +32,7 @@ fn esph_ok(cwd: &Path, code: i32, args: &[&str]) -> String {
 
 /// A scratch project: the real `studies/` and `reference/`.
 fn project(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("esph-cache-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    copy_dir(&root().join("studies"), &d.join("studies"));
-    copy_dir(&root().join("reference"), &d.join("reference"));
-    d
-}
-
-fn edit(path: &Path, from: &str, to: &str) {
-    let t = std::fs::read_to_string(path).unwrap();
-    assert!(t.contains(from), "{}: no `{from}`", path.display());
-    std::fs::write(path, t.replacen(from, to, 1)).unwrap();
+    scratch_project("cache", name)
 }
 
 fn read(p: &Path) -> String {

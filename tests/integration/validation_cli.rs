@@ -3,7 +3,7 @@
 //! allowed; the project root comes from the working directory or `--root`, never from the
 //! build directory; `index.md` follows each study as it finishes.
 
-use crate::project::{copy_dir, esph_ci, root};
+use crate::project::{edit, esph_ci, root, scratch_project};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
@@ -19,17 +19,7 @@ fn stderr(o: &Output) -> String {
 
 /// A scratch project: the real `studies/` and `reference/`.
 fn project(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("esph-validation-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    copy_dir(&root().join("studies"), &d.join("studies"));
-    copy_dir(&root().join("reference"), &d.join("reference"));
-    d
-}
-
-fn edit(path: &Path, from: &str, to: &str) {
-    let t = std::fs::read_to_string(path).unwrap();
-    assert!(t.contains(from), "{}: no `{from}`", path.display());
-    std::fs::write(path, t.replacen(from, to, 1)).unwrap();
+    scratch_project("validation", name)
 }
 
 #[test]

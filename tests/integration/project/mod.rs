@@ -32,3 +32,20 @@ pub fn esph_ci(cwd: &Path, ci: Option<&str>, args: &[&str]) -> Output {
     };
     c.output().expect("binary runs")
 }
+
+/// A scratch project `<tmp>/esph-<prefix>-<name>-<pid>` holding copies of the real
+/// `studies/` and `reference/`.
+pub fn scratch_project(prefix: &str, name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("esph-{prefix}-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    copy_dir(&root().join("studies"), &d.join("studies"));
+    copy_dir(&root().join("reference"), &d.join("reference"));
+    d
+}
+
+/// Replaces the first `from` in the file at `path` by `to` (which must be there).
+pub fn edit(path: &Path, from: &str, to: &str) {
+    let t = std::fs::read_to_string(path).unwrap();
+    assert!(t.contains(from), "{}: no `{from}`", path.display());
+    std::fs::write(path, t.replacen(from, to, 1)).unwrap();
+}
