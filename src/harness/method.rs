@@ -28,7 +28,7 @@
 //! (physics in, [`ResolvedMethod`] out), [`StretchRule`].
 
 use crate::method::{EsphTerms, Integrator, Method, RunConfig, StepControl};
-use crate::smoothing::stretch::short_axis;
+use crate::smoothing::stretch::{short_axis, stretch_factor};
 use crate::study::MethodRecord;
 use serde::{Deserialize, Serialize};
 use toml::{Table, Value};
@@ -67,9 +67,11 @@ pub struct StretchRule {
 
 impl StretchRule {
     /// The gain for `physics` with support `h`, step `step` and cap `a_max`, in `D`
-    /// dimensions. For `k`: `Δt = step.dt(b(a_max)·h, c₀, U, 0, ν)` (the solver's step at
-    /// speed `U` with no force limit), `gain = 2kh/(UΔt)`, so that `a = sqrt((k² +
-    /// sqrt(k⁴ + 4))/2)` where the flow moves at `U` (2D, method note).
+    /// dimensions. For `k`: the shape it asks for, `a_k = min(f_D(k), a_max)` (2D: `f_2(k) =
+    /// sqrt((k² + sqrt(k⁴ + 4))/2)`, method note), the solver's step on that shape at speed `U`
+    /// with no force limit, `Δt = step.dt(b(a_k)·h, c₀, U, 0, ν)`, and `gain = 2kh/(UΔt)`. The
+    /// solver's stretched step ([`crate::method::integrator::stretched_dt`]) is then exactly
+    /// that `Δt` when the fastest particle moves at `U`, so the flow at `U` gets `k`.
     pub fn gain<const D: usize>(
         &self,
         physics: &Physics,
@@ -80,8 +82,8 @@ impl StretchRule {
         let speed = physics.reference_speed;
         match (self.k, self.gain_times_mach) {
             (Some(k), _) => {
-                let b_min = short_axis::<D>(a_max);
-                let dt = step.dt(b_min * h, physics.c0, speed, 0.0, physics.nu.unwrap_or(0.0));
+                let b_k = short_axis::<D>(stretch_factor::<D>(k).min(a_max));
+                let dt = step.dt(b_k * h, physics.c0, speed, 0.0, physics.nu.unwrap_or(0.0));
                 k * 2.0 * h / (speed * dt)
             }
             (None, Some(g)) => g / (speed / physics.c0),
@@ -479,11 +481,16 @@ mod tests {
         )
         .unwrap();
         let r = e.resolve::<2>(&VISCOUS, 0.05).unwrap();
-        // At the reference speed with the derived gain and the step the rule assumed, k = 1.34.
+        // At the reference speed with the derived gain and the solver's stretched step, k = 1.34.
         let h = r.h(0.05);
-        let dt = r.step.dt(short_axis::<2>(1.8) * h, 10.0, 1.0, 0.0, 0.01);
+        let st = crate::smoothing::Stretch {
+            gain: r.gain(),
+            a_max: 1.8,
+        };
+        let limits = |l: f64| r.step.dt(l, 10.0, 1.0, 0.0, 0.01);
+        let dt = crate::method::integrator::stretched_dt::<2>(limits, &st, h, 1.0);
         let k = r.gain() * 1.0 * dt / (2.0 * h);
-        assert!((k - 1.34).abs() < 1e-12, "{k}");
+        assert!((k - 1.34).abs() < 1e-9, "{k}");
         assert!(
             r.record()
                 .toml

@@ -34,10 +34,11 @@ use super::schedule::Schedule;
 use super::slug;
 use super::stats::RunStats;
 use crate::diagnostics::{Instability, StepDiagnostics};
+use crate::method::integrator::stretched_dt;
 use crate::method::{RunConfig, Simulation};
 use crate::particles::Particles;
 use crate::scene::Scene;
-use crate::smoothing::stretch::short_axis;
+use crate::smoothing::Stretch;
 use crate::study::budget::{Estimate, flow_bytes_per_particle};
 use crate::study::{CaseError, CaseOutput, CaseProgress, CaseStatus, MethodRecord, Progress};
 use crate::vtk::SnapshotWriter;
@@ -259,19 +260,18 @@ pub fn estimate<const D: usize>(
     g: f64,
     t_end: f64,
 ) -> Estimate {
-    let b_min = if method.gain() > 0.0 {
-        short_axis::<D>(method.a_max())
-    } else {
-        1.0
-    };
     let nu = physics.nu.unwrap_or(0.0);
-    let dt = method.step.dt(
-        b_min * method.h(dx),
-        physics.c0,
-        physics.reference_speed,
-        g,
-        nu,
-    );
+    let (h, speed) = (method.h(dx), physics.reference_speed);
+    let limits = |length: f64| method.step.dt(length, physics.c0, speed, g, nu);
+    let dt = if method.gain() > 0.0 {
+        let stretch = Stretch {
+            gain: method.gain(),
+            a_max: method.a_max(),
+        };
+        stretched_dt::<D>(limits, &stretch, h, speed)
+    } else {
+        limits(h)
+    };
     Estimate::new(
         particles,
         (t_end / dt).ceil().max(1.0),

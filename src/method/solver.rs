@@ -25,6 +25,7 @@
 use super::boundary::{WallCondition, WallSums, wall_layers_needed};
 use super::density_diffusion::DensityDiffusion;
 use super::edac::EdacRun;
+use super::integrator::stretched_dt;
 use super::renormalisation::{PassInput, RenormalisationPass};
 use super::shape::SolverShape;
 use super::shape_field::ShapeField;
@@ -235,7 +236,8 @@ pub struct Solver<const D: usize, S: SolverShape<D>> {
     /// A frozen shape `a(x)`, `û(x)` replacing the stretch rule (eSPH only).
     shape_field: Option<ShapeField<D>>,
     metric_viscosity: bool,
-    /// `b(a_max)·h`: the length of the step limits.
+    /// The length of the step limits: `h` for SPH and without stretch, `b(a_max)·h` under a
+    /// frozen shape field; the stretch rule takes its own ([`Solver::step_size`]).
     step_length: f64,
     walls_move: bool,
     /// Transport-velocity formulation, when on.
@@ -575,13 +577,7 @@ impl<const D: usize, S: SolverShape<D>> Solver<D, S> {
     /// Advances one step, or reports why the state is unstable (the state is then left as
     /// it was after the failing step).
     pub fn step(&mut self) -> Result<StepDiagnostics, Instability> {
-        let dt = self.config.step.dt(
-            self.step_length,
-            self.eos.c0,
-            self.speed_max,
-            self.acc_max,
-            self.viscosity.nu(),
-        );
+        let dt = self.step_size();
         if let StepControl::Adaptive { .. } = self.config.step {
             let dt0 = *self.dt0.get_or_insert(dt);
             if !(dt.is_finite() && dt >= self.config.dt_collapse * dt0) {
@@ -614,6 +610,34 @@ impl<const D: usize, S: SolverShape<D>> Solver<D, S> {
         self.steps += 1;
         let g = self.gravity_at(self.t);
         self.finish_step(dt, &g)
+    }
+
+    /// This step's `Δt`: the limits on `step_length`, or, under the stretch rule, on the
+    /// shortest axis of the shapes this `Δt` produces ([`stretched_dt`], with the largest
+    /// speed the shapes are stretched by: `|v|`, or `|v + δv|` with the transport velocity).
+    fn step_size(&self) -> f64 {
+        let (step, c0, nu) = (&self.config.step, self.eos.c0, self.viscosity.nu());
+        let (speed, acc) = (self.speed_max, self.acc_max);
+        let limits = |length: f64| step.dt(length, c0, speed, acc, nu);
+        if !(S::STRETCHES && self.shape_field.is_none() && self.stretch.gain > 0.0) {
+            return limits(self.step_length);
+        }
+        let nf = self.particles.n_fluid();
+        let stretch_speed = if self.stretch_transport {
+            let (v, dv) = (&self.particles.v[..nf], &self.transport_dv);
+            v.par_chunks(CHUNK)
+                .enumerate()
+                .map(|(c, vs)| {
+                    vs.iter()
+                        .enumerate()
+                        .map(|(k, vi)| (vi + dv[c * CHUNK + k]).norm())
+                        .fold(0.0, f64::max)
+                })
+                .reduce(|| 0.0, f64::max)
+        } else {
+            speed
+        };
+        stretched_dt::<D>(limits, &self.stretch, self.h, stretch_speed)
     }
 
     /// Runs until `t_end` or `max_steps` steps, calling `observe` after every step.

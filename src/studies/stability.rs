@@ -15,8 +15,9 @@
 //! budget), and the harness's standard diagnostics (`dt_mean`, the a-statistics,
 //! `particle_steps`, …). The summary adds, per method and (gain, a_max), the largest
 //! stable CFL factor of the sweep (`largest_stable_cfl`, 0 when none is stable) and the step
-//! it allows in common units (`largest_stable_dt_c0_over_h` = λ_c·b(a_max): eSPH's CFL acts on
-//! the short semi-axis), and maps as tables with the failure reason in each cell; the `esph`
+//! it allows in common units (`largest_stable_dt_c0_over_h` = λ_c·b, with `b = 1/a` of the
+//! largest `a` that case reached: eSPH's CFL acts on the short semi-axis of the step's own
+//! shapes), and maps as tables with the failure reason in each cell; the `esph`
 //! group is also drawn as a heat map over gain × a_max (`fig_stable_step_map`).
 
 use super::free_surface::{Column, Tank, check_lattice, check_wall_layers};
@@ -223,7 +224,8 @@ impl Study for Stability {
         // (group, row key) → column (cfl) → code; and the largest stable cfl per row.
         let mut maps: BTreeMap<String, BTreeMap<String, BTreeMap<String, usize>>> = BTreeMap::new();
         let mut largest: BTreeMap<String, BTreeMap<String, f64>> = BTreeMap::new();
-        // b(a_max) of each row: the step is λ_c·b(a_max)·h/c₀ (1 for SPH).
+        // b of each row's largest stable case, from the largest a it reached: the step is
+        // λ_c·b·h/c₀ at most (1 for SPH, and for eSPH with a ≈ 1).
         let mut short_axis: BTreeMap<String, f64> = BTreeMap::new();
         for (case, out) in input.cases.iter().zip(input.outputs) {
             let (p, m) = decode(case).map_err(|e| err(e.to_string()))?;
@@ -243,7 +245,6 @@ impl Study for Stability {
                     }
                 ),
             };
-            short_axis.insert(row.clone(), 1.0 / m.a_max());
             let cfl = cfl(&m).unwrap_or(f64::NAN);
             maps.entry(case.group.clone())
                 .or_default()
@@ -253,10 +254,13 @@ impl Study for Stability {
             let best = largest
                 .entry(case.group.clone())
                 .or_default()
-                .entry(row)
+                .entry(row.clone())
                 .or_insert(0.0);
-            if code == 0 {
-                *best = best.max(cfl);
+            if code == 0 && cfl > *best {
+                *best = cfl;
+                // 2D: b = 1/a, with the largest a the run reached.
+                let a = out.get("a_max").unwrap_or(m.a_max()).max(1.0);
+                short_axis.insert(row.clone(), 1.0 / a);
             }
         }
         let legend: Vec<String> = CODE_LETTER
@@ -266,14 +270,14 @@ impl Study for Stability {
             .collect();
         let _ = writeln!(
             md,
-            "Cells: {}. Columns are the CFL factor λ_c of Δt = λ_c·b(a_max)·h/c₀.\n",
+            "Cells: {}. Columns are the CFL factor λ_c of Δt ≤ λ_c·b·h/c₀, b the shortest axis of the step.\n",
             legend.join("; ")
         );
         let mut fig = Figure::new(
             "largest_stable_step",
             "Largest stable step of the sweep",
             Axis::linear("eSPH gain (SPH plotted at 0)", "1"),
-            Axis::linear("largest stable Δt·c₀/h = λ_c·b(a_max)", "1"),
+            Axis::linear("largest stable Δt·c₀/h = λ_c·b", "1"),
         );
         let mut curves: BTreeMap<String, Vec<(f64, f64)>> = BTreeMap::new();
         for (group, rows) in &maps {
@@ -294,7 +298,7 @@ impl Study for Stability {
                     .iter()
                     .map(|c| cells.get(*c).map_or("–", |&k| CODE_LETTER[k]))
                     .collect();
-                let step = best * short_axis[row];
+                let step = best * short_axis.get(row).copied().unwrap_or(1.0);
                 let _ = writeln!(md, "| {row} | {} | {best} | {step:.3} |", line.join(" | "));
                 for (name, value) in [
                     ("largest_stable_cfl", best),
@@ -336,11 +340,11 @@ impl Study for Stability {
 }
 
 /// The `esph` group as a heat map over (gain, a_max): colour = the largest stable step
-/// λ_c·b(a_max) of the λ_c sweep, letter = why the next larger λ_c failed (grey cells, none
+/// λ_c·b of the λ_c sweep (b = 1/a of the largest a the run reached), letter = why the next larger λ_c failed (grey cells, none
 /// stable: why the smallest failed), `+` when every swept λ_c is stable (the limit lies
 /// above the sweep).
 fn step_map(input: &SummaryInput<'_>) -> Result<HeatMap, CaseError> {
-    // (gain, a_max) → runs of the λ_c sweep as (λ_c, failure code, b(a_max)).
+    // (gain, a_max) → runs of the λ_c sweep as (λ_c, failure code, b of the run's largest a).
     type Runs = Vec<(f64, usize, f64)>;
     let mut cells: BTreeMap<(String, String), Runs> = BTreeMap::new();
     for (case, out) in input.group("esph") {
@@ -349,10 +353,11 @@ fn step_map(input: &SummaryInput<'_>) -> Result<HeatMap, CaseError> {
         let code = (out.get("failure_code").unwrap_or(f64::NAN) as usize).min(7);
         let key = (format!("{}", e.gain), format!("{}", e.a_max));
         let cfl = cfl(&m).unwrap_or(f64::NAN);
-        cells
-            .entry(key)
-            .or_default()
-            .push((cfl, code, 1.0 / e.a_max));
+        cells.entry(key).or_default().push((
+            cfl,
+            code,
+            1.0 / out.get("a_max").unwrap_or(e.a_max).max(1.0),
+        ));
     }
     let sorted = |pick: fn(&(String, String)) -> &String| {
         let mut v: Vec<String> = cells.keys().map(|k| pick(k).clone()).collect();
@@ -370,7 +375,7 @@ fn step_map(input: &SummaryInput<'_>) -> Result<HeatMap, CaseError> {
         "eSPH: largest stable step over gain × a_max (letter: why the next λ_c failed)",
         ("eSPH gain", gains.clone()),
         ("a_max", caps.clone()),
-        "largest stable Δt·c₀/h = λ_c·b(a_max) [1]",
+        "largest stable Δt·c₀/h = λ_c·b [1]",
     );
     h.marks = CODE_LETTER
         .iter()
