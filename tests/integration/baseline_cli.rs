@@ -3,9 +3,11 @@
 //! reminder; with `CI` set nothing is written and `accept` is refused; a pending file is
 //! accepted and then the diff is clean; a report of the wrong profile is bad input. The
 //! gate cannot be fooled by editing its CSV (a tolerance set to `inf`, a deleted file), by
-//! `CI=false`, or by a bad pending file among good ones (`accept` is all or nothing).
+//! `CI=false`, or by a bad pending file among good ones (`accept` is all or nothing). The
+//! simulation gate sees physics: Poiseuille's SPH-Morris with a 10 % wider kernel regresses
+//! every gated row it produces, while the unchanged run, on one thread, is `unchanged`.
 
-use crate::project::{copy_dir, esph_ci, root};
+use crate::project::{copy_dir, edit, esph_ci, root, scratch_project};
 use std::path::{Path, PathBuf};
 use std::process::Output;
 
@@ -293,4 +295,82 @@ fn accept_is_all_or_nothing() {
     );
     assert!(d.join(PENDING).exists() && bad.exists());
     std::fs::remove_dir_all(&d).unwrap();
+}
+
+/// The verdicts of the gated rows of `case` in a diff's output, as (verdict, metric).
+fn verdicts_of(o: &Output, case: &str) -> Vec<(String, String)> {
+    let tag = format!("[{case}]");
+    String::from_utf8_lossy(&o.stdout)
+        .lines()
+        .filter(|l| l.contains(&tag))
+        .filter_map(|l| {
+            let mut w = l.split_whitespace();
+            Some((w.next()?.to_string(), w.next()?.to_string()))
+        })
+        .collect()
+}
+
+/// In a scratch copy restricted to SPH-Morris at L/Δx = 20 (and one case of each eSPH check;
+/// the other gated rows are then `missing`, which fails too, so the verdict of every row of
+/// the two SPH cases is asserted): the
+/// run as accepted, on one thread, is `unchanged` on all 8 gated rows of each case (L2 and L∞ at three times and steady); with the
+/// kernel support widened by 10 % (3Δx → 3.3Δx, a change of the discretisation that moves the
+/// velocity errors by 2–20 %) every one of them is `regressed`.
+#[test]
+fn a_wider_kernel_regresses_the_poiseuille_gate() {
+    let d = scratch_project("baseline", "poiseuille");
+    copy_dir(&root().join("tests/baselines"), &d.join("tests/baselines"));
+    let spec = d.join("studies/poiseuille.toml");
+    edit(
+        &spec,
+        "sweep.sph = { n = [10, 20] }",
+        "sweep.sph = { method = [\"sph_morris\"], n = [20] }",
+    );
+    edit(
+        &spec,
+        "sweep.esph_literal = { n = [10, 20] }",
+        "sweep.esph_literal = { method = [\"esph_metric\"], re = [10.0], n = [10] }",
+    );
+    edit(
+        &spec,
+        "sweep.esph_bite = { n = [10, 20] }",
+        "sweep.esph_bite = { method = [\"esph_metric_a1p1\", \"esph_metric_a1p5\"], re = [10.0], n = [10] }",
+    );
+    let cases = [
+        "group=sph;method=sph_morris;re=0.0125;n=20",
+        "group=sph;method=sph_morris;re=10;n=20",
+    ];
+    let run_and_diff = |out: &str, jobs: &str| {
+        esph(
+            &d,
+            false,
+            &["run", "poiseuille", "--jobs", jobs, "--out", out],
+        );
+        let o = esph(
+            &d,
+            true,
+            &["baseline", "diff", "poiseuille", "--reports", out],
+        );
+        assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+        o
+    };
+    let same = run_and_diff("same", "1");
+    for case in cases {
+        let v = verdicts_of(&same, case);
+        assert_eq!(v.len(), 8, "{case}: {v:?}\n{}", text(&same));
+        assert!(v.iter().all(|(s, _)| s == "unchanged"), "{case}: {v:?}");
+    }
+    let lib = d.join("studies/methods.toml");
+    let t = std::fs::read_to_string(&lib).unwrap();
+    let at = t.find("[sph_morris]").expect("an sph_morris entry");
+    let (head, tail) = t.split_at(at);
+    let tail = tail.replacen("support_over_dx = 3.0", "support_over_dx = 3.3", 1);
+    assert_ne!(tail, t[at..], "sph_morris has support_over_dx = 3.0");
+    std::fs::write(&lib, format!("{head}{tail}")).unwrap();
+    let wider = run_and_diff("wider", "2");
+    for case in cases {
+        let v = verdicts_of(&wider, case);
+        assert_eq!(v.len(), 8, "{case}: {v:?}\n{}", text(&wider));
+        assert!(v.iter().all(|(s, _)| s == "regressed"), "{case}: {v:?}");
+    }
 }
