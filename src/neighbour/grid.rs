@@ -8,7 +8,7 @@
 //! fluid candidates only. Positions are copied in cell order, so candidate reads are
 //! sequential.
 
-use super::{CHUNK, Domain, Neighbour, NeighbourError, NeighbourLists, Prune, Roles, accept};
+use super::{CHUNK, Csr, Domain, Entry, NeighbourError, NeighbourLists, Prune, Roles, accept};
 use crate::math::Vector;
 use crate::smoothing::KernelShape;
 use rayon::prelude::*;
@@ -234,6 +234,22 @@ impl<const D: usize> CellGrid<D> {
         prune: Prune,
         out: &mut NeighbourLists<D>,
     ) -> Result<(), NeighbourError> {
+        out.reset(x.len());
+        self.search_into(x, shapes, h, roles, prune, &mut out.chunks)
+    }
+
+    /// [`CellGrid::search`] into chunks of any [`Entry`] (the Verlet candidates keep only
+    /// the indices), resized to the query count: the same pairs in the same order.
+    pub(crate) fn search_into<S: KernelShape<D>, E: Entry<D>>(
+        &mut self,
+        x: &[Vector<D>],
+        shapes: &[S],
+        h: f64,
+        roles: Roles,
+        prune: Prune,
+        chunks: &mut Vec<Csr<E>>,
+    ) -> Result<(), NeighbourError> {
+        chunks.resize_with(x.len().div_ceil(CHUNK), Csr::default);
         assert_eq!(x.len(), shapes.len(), "one shape per particle");
         assert!(roles.n_sources <= x.len() && roles.n_full <= x.len());
         if x.len() > u32::MAX as usize {
@@ -264,22 +280,18 @@ impl<const D: usize> CellGrid<D> {
         self.full.fill(&self.geo, x, 0..split);
         self.rest.fill(&self.geo, x, split..roles.n_sources);
 
-        out.reset(x.len());
         let this = &*self;
-        out.chunks
-            .par_iter_mut()
-            .enumerate()
-            .for_each(|(c, chunk)| {
-                let start = c * CHUNK;
-                let end = (start + CHUNK).min(x.len());
-                chunk.offsets.clear();
-                chunk.entries.clear();
-                chunk.offsets.push(0);
-                for i in start..end {
-                    this.gather(i, x, shapes, h, roles, prune, &mut chunk.entries);
-                    chunk.offsets.push(chunk.entries.len() as u32);
-                }
-            });
+        chunks.par_iter_mut().enumerate().for_each(|(c, chunk)| {
+            let start = c * CHUNK;
+            let end = (start + CHUNK).min(x.len());
+            chunk.offsets.clear();
+            chunk.entries.clear();
+            chunk.offsets.push(0);
+            for i in start..end {
+                this.gather(i, x, shapes, h, roles, prune, &mut chunk.entries);
+                chunk.offsets.push(chunk.entries.len() as u32);
+            }
+        });
         Ok(())
     }
 
@@ -288,7 +300,7 @@ impl<const D: usize> CellGrid<D> {
     /// wall bins, each as the contiguous run(s) of cells along the first direction.
     #[allow(clippy::too_many_arguments)]
     #[inline]
-    fn gather<S: KernelShape<D>>(
+    fn gather<S: KernelShape<D>, E: Entry<D>>(
         &self,
         i: usize,
         x: &[Vector<D>],
@@ -296,7 +308,7 @@ impl<const D: usize> CellGrid<D> {
         h: f64,
         roles: Roles,
         prune: Prune,
-        out: &mut Vec<Neighbour<D>>,
+        out: &mut Vec<E>,
     ) {
         let geo = &self.geo;
         let xi = x[i];
@@ -365,7 +377,7 @@ impl<const D: usize> CellGrid<D> {
                             r = geo.domain.min_image(r);
                         }
                         let keep = (j != i) & accept(&r, si, &shapes[j], h, prune);
-                        spare[n].write(Neighbour { r, j: j as u32 });
+                        spare[n].write(E::new(r, j as u32));
                         n += keep as usize;
                     }
                     // SAFETY: slots `0..n` of the spare capacity were written above

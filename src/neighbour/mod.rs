@@ -153,22 +153,60 @@ pub struct Neighbour<const D: usize> {
     pub j: u32,
 }
 
-/// CSR lists of one chunk of query particles.
-#[derive(Clone, Debug, Default)]
-pub struct ChunkLists<const D: usize> {
+/// What a list stores per neighbour: the whole [`Neighbour`] (the lists the passes read), or
+/// only its index `j` (the Verlet candidates, whose `r_ij` is recomputed every step anyway).
+pub trait Entry<const D: usize>: Copy + Send + Sync {
+    /// The entry of neighbour `j` at `r = x_i − x_j`.
+    fn new(r: Vector<D>, j: u32) -> Self;
+}
+
+impl<const D: usize> Entry<D> for Neighbour<D> {
+    #[inline]
+    fn new(r: Vector<D>, j: u32) -> Self {
+        Neighbour { r, j }
+    }
+}
+
+impl<const D: usize> Entry<D> for u32 {
+    #[inline]
+    fn new(_r: Vector<D>, j: u32) -> Self {
+        j
+    }
+}
+
+/// CSR lists of one chunk of query particles, with entries `E`.
+#[derive(Clone, Debug)]
+pub struct Csr<E> {
     /// `offsets[k]..offsets[k + 1]` indexes `entries` for the chunk's `k`-th particle.
     pub offsets: Vec<u32>,
     /// The neighbours, particle after particle.
-    pub entries: Vec<Neighbour<D>>,
+    pub entries: Vec<E>,
 }
 
-impl<const D: usize> ChunkLists<D> {
-    /// The neighbours of the chunk's `k`-th particle.
-    #[inline]
-    pub fn of(&self, k: usize) -> &[Neighbour<D>] {
-        &self.entries[self.offsets[k] as usize..self.offsets[k + 1] as usize]
+impl<E> Default for Csr<E> {
+    fn default() -> Self {
+        Self {
+            offsets: Vec::new(),
+            entries: Vec::new(),
+        }
     }
 }
+
+impl<E> Csr<E> {
+    /// The neighbours of the chunk's `k`-th particle.
+    #[inline]
+    pub fn of(&self, k: usize) -> &[E] {
+        &self.entries[self.offsets[k] as usize..self.offsets[k + 1] as usize]
+    }
+
+    /// Heap bytes held.
+    pub fn heap_bytes(&self) -> usize {
+        self.offsets.capacity() * 4 + self.entries.capacity() * std::mem::size_of::<E>()
+    }
+}
+
+/// CSR lists of one chunk of query particles, with their `r_ij`.
+pub type ChunkLists<const D: usize> = Csr<Neighbour<D>>;
 
 /// Neighbour lists of every query particle, in chunks of [`CHUNK`].
 #[derive(Clone, Debug, Default)]
@@ -202,13 +240,7 @@ impl<const D: usize> NeighbourLists<D> {
 
     /// Heap bytes held.
     pub fn heap_bytes(&self) -> usize {
-        self.chunks
-            .iter()
-            .map(|c| {
-                c.offsets.capacity() * 4
-                    + c.entries.capacity() * std::mem::size_of::<Neighbour<D>>()
-            })
-            .sum::<usize>()
+        self.chunks.iter().map(Csr::heap_bytes).sum::<usize>()
             + self.chunks.capacity() * std::mem::size_of::<ChunkLists<D>>()
     }
 

@@ -1,6 +1,7 @@
 //! Verlet lists (Verlet 1967): cell-grid candidates within an enlarged reach `R = need·(1 +
 //! skin)`, rebuilt only when a particle may have moved into range, and refined to the exact
-//! neighbour lists every step.
+//! neighbour lists every step. The candidates hold indices only (4 bytes an entry instead of
+//! the 24 of a 2D [`Neighbour`]): the refinement recomputes `r_ij` from the positions anyway.
 //!
 //! A pair outside `R` at the last build can be within the current need `max a · h` only if
 //! `need + 2 d_max > R`, with `d_max` the largest displacement since the build; below that
@@ -10,7 +11,7 @@
 //! results stay independent of the thread count.
 
 use super::{
-    CHUNK, CellGrid, Domain, Neighbour, NeighbourError, NeighbourLists, Prune, Roles, accept,
+    CHUNK, CellGrid, Csr, Domain, Neighbour, NeighbourError, NeighbourLists, Prune, Roles, accept,
 };
 use crate::math::Vector;
 use crate::smoothing::{Isotropic, KernelShape};
@@ -20,7 +21,8 @@ use rayon::prelude::*;
 #[derive(Clone, Debug)]
 pub struct VerletSearch<const D: usize> {
     grid: CellGrid<D>,
-    candidates: NeighbourLists<D>,
+    /// Candidate indices only: `r_ij` is recomputed from the positions at every refinement.
+    candidates: Vec<Csr<u32>>,
     built_at: Vec<Vector<D>>,
     reach: f64,
     skin: f64,
@@ -34,7 +36,7 @@ impl<const D: usize> VerletSearch<D> {
     pub fn new(domain: Domain<D>, skin: f64) -> Self {
         Self {
             grid: CellGrid::new(domain),
-            candidates: NeighbourLists::default(),
+            candidates: Vec::new(),
             built_at: Vec::new(),
             reach: 0.0,
             skin: skin.max(0.0),
@@ -62,7 +64,8 @@ impl<const D: usize> VerletSearch<D> {
     /// Heap bytes held.
     pub fn heap_bytes(&self) -> usize {
         self.grid.heap_bytes()
-            + self.candidates.heap_bytes()
+            + self.candidates.iter().map(Csr::heap_bytes).sum::<usize>()
+            + self.candidates.capacity() * std::mem::size_of::<Csr<u32>>()
             + self.built_at.capacity() * std::mem::size_of::<Vector<D>>()
             + self.partial_max.capacity() * 8
     }
@@ -93,7 +96,7 @@ impl<const D: usize> VerletSearch<D> {
             }
             let iso = vec![Isotropic; x.len()];
             self.grid
-                .search(x, &iso, reach, roles, Prune::Ball, &mut self.candidates)?;
+                .search_into(x, &iso, reach, roles, Prune::Ball, &mut self.candidates)?;
             self.built_at.clear();
             self.built_at.extend_from_slice(x);
             self.reach = reach;
@@ -106,7 +109,7 @@ impl<const D: usize> VerletSearch<D> {
             .par_iter_mut()
             .enumerate()
             .for_each(|(c, chunk)| {
-                let cand = &candidates.chunks[c];
+                let cand = &candidates[c];
                 chunk.offsets.clear();
                 chunk.entries.clear();
                 chunk.offsets.push(0);
@@ -118,11 +121,10 @@ impl<const D: usize> VerletSearch<D> {
                     chunk.entries.reserve(list.len());
                     let spare = chunk.entries.spare_capacity_mut();
                     let mut n = 0;
-                    for nb in list {
-                        let j = nb.j as usize;
-                        let r = domain.min_image(xi - x[j]);
-                        spare[n].write(Neighbour { r, j: nb.j });
-                        n += accept(&r, si, &shapes[j], h, prune) as usize;
+                    for &j in list {
+                        let r = domain.min_image(xi - x[j as usize]);
+                        spare[n].write(Neighbour { r, j });
+                        n += accept(&r, si, &shapes[j as usize], h, prune) as usize;
                     }
                     // SAFETY: slots `0..n` of the spare capacity were written above
                     // (`n ≤ list.len() ≤ spare.len()` after the `reserve`).

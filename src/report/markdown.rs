@@ -17,15 +17,18 @@ pub fn document(r: &StudyReport<'_>) -> Document {
     let s = r.spec;
     let mut d = Document::default();
     let pass = r.checks.iter().filter(|c| c.pass).count();
+    let failed = r.checks.iter().filter(|c| c.failed()).count();
+    let open = r.checks.len() - pass - failed;
     d.push(Block::Heading(1, s.id.clone()));
     d.push(Block::Quote(s.question.clone()));
     d.push(Block::Paragraph(format!(
         "**Checks: {pass} of {} pass{}.** Profile `{}`, {} cases.",
         r.checks.len(),
-        if pass == r.checks.len() {
-            ""
-        } else {
-            " — see the failures below"
+        match (failed, open) {
+            (0, 0) => String::new(),
+            (0, o) => format!(", {o} inconclusive — see why below"),
+            (f, 0) => format!(", {f} fail — see the failures below"),
+            (f, o) => format!(", {f} fail, {o} inconclusive — see below"),
         },
         s.profile,
         r.cases.len()
