@@ -26,6 +26,7 @@ use crate::harness::{self, FlowRun, Physics, ResolvedMethod};
 use crate::method::{RunConfig, StepControl, ViscosityMode, WallCondition};
 use crate::report::plot::{Axis, Curve, Figure, HeatCell, HeatMap};
 use crate::scene::dam_break;
+use crate::smoothing::stretch::short_axis;
 use crate::study::budget::{Estimate, walled_box_2d};
 use crate::study::{
     Case, CaseError, CaseOutput, CaseStatus, InputError, Metric, Progress, Study, Summary,
@@ -142,6 +143,12 @@ fn cfl(m: &ResolvedMethod) -> Option<f64> {
     }
 }
 
+/// The shortest semi-axis factor `b` a run stepped on: `b(a)` of the largest `a` it reached
+/// (2D), or of the method's cap when the run recorded none.
+fn realised_short_axis(out: &CaseOutput, m: &ResolvedMethod) -> f64 {
+    short_axis::<2>(out.get("a_max").unwrap_or(m.a_max()).max(1.0))
+}
+
 impl Study for Stability {
     fn id(&self) -> &'static str {
         "stability"
@@ -226,7 +233,7 @@ impl Study for Stability {
         let mut largest: BTreeMap<String, BTreeMap<String, f64>> = BTreeMap::new();
         // b of each row's largest stable case, from the largest a it reached: the step is
         // λ_c·b·h/c₀ at most (1 for SPH, and for eSPH with a ≈ 1).
-        let mut short_axis: BTreeMap<String, f64> = BTreeMap::new();
+        let mut axis: BTreeMap<(String, String), f64> = BTreeMap::new();
         for (case, out) in input.cases.iter().zip(input.outputs) {
             let (p, m) = decode(case).map_err(|e| err(e.to_string()))?;
             let code = out.get("failure_code").unwrap_or(f64::NAN) as usize;
@@ -258,9 +265,10 @@ impl Study for Stability {
                 .or_insert(0.0);
             if code == 0 && cfl > *best {
                 *best = cfl;
-                // 2D: b = 1/a, with the largest a the run reached.
-                let a = out.get("a_max").unwrap_or(m.a_max()).max(1.0);
-                short_axis.insert(row.clone(), 1.0 / a);
+                axis.insert(
+                    (case.group.clone(), row.clone()),
+                    realised_short_axis(out, &m),
+                );
             }
         }
         let legend: Vec<String> = CODE_LETTER
@@ -298,7 +306,11 @@ impl Study for Stability {
                     .iter()
                     .map(|c| cells.get(*c).map_or("–", |&k| CODE_LETTER[k]))
                     .collect();
-                let step = best * short_axis.get(row).copied().unwrap_or(1.0);
+                let step = best
+                    * axis
+                        .get(&(group.clone(), row.clone()))
+                        .copied()
+                        .unwrap_or(1.0);
                 let _ = writeln!(md, "| {row} | {} | {best} | {step:.3} |", line.join(" | "));
                 for (name, value) in [
                     ("largest_stable_cfl", best),
@@ -353,11 +365,10 @@ fn step_map(input: &SummaryInput<'_>) -> Result<HeatMap, CaseError> {
         let code = (out.get("failure_code").unwrap_or(f64::NAN) as usize).min(7);
         let key = (format!("{}", e.gain), format!("{}", e.a_max));
         let cfl = cfl(&m).unwrap_or(f64::NAN);
-        cells.entry(key).or_default().push((
-            cfl,
-            code,
-            1.0 / out.get("a_max").unwrap_or(e.a_max).max(1.0),
-        ));
+        cells
+            .entry(key)
+            .or_default()
+            .push((cfl, code, realised_short_axis(out, &m)));
     }
     let sorted = |pick: fn(&(String, String)) -> &String| {
         let mut v: Vec<String> = cells.keys().map(|k| pick(k).clone()).collect();
