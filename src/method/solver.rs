@@ -972,6 +972,7 @@ impl<const D: usize, S: SolverShape<D>> Solver<D, S> {
                 grad_rho: self.renorm.as_ref().map_or(&[], |r| &r.grad_rho),
                 rho0_g_over_c2: *g * (self.eos.rho0 / (self.eos.c0 * self.eos.c0)),
             };
+            let plain = ctx.is_plain();
             let lists = &self.lists;
             self.wall_force_chunks
                 .resize(nf.div_ceil(CHUNK), Vector::<D>::zeros());
@@ -985,7 +986,11 @@ impl<const D: usize, S: SolverShape<D>> Solver<D, S> {
                 *fw = Vector::<D>::zeros();
                 for kk in 0..acc_c.len() {
                     let i = c * CHUNK + kk;
-                    let f = ctx.force(i, chunk.of(kk));
+                    let f = if plain {
+                        ctx.force::<true>(i, chunk.of(kk))
+                    } else {
+                        ctx.force::<false>(i, chunk.of(kk))
+                    };
                     acc_c[kk] = f.acc;
                     drho_c[kk] = f.drho;
                     *fw -= f.from_walls * m[i];
@@ -1394,6 +1399,42 @@ struct ForceContext<'a, const D: usize, S, KD, KP> {
     rho0_g_over_c2: Vector<D>,
 }
 
+/// A sum kept apart for fluid and wall neighbours. Two named fields (not a two-element
+/// array indexed by a run-time side) let the force loop hold both in registers: the array
+/// form made every pair's update a load-add-store through the stack.
+#[derive(Clone, Copy)]
+struct BySide<const D: usize> {
+    fluid: Vector<D>,
+    wall: Vector<D>,
+}
+
+impl<const D: usize> BySide<D> {
+    fn zeros() -> Self {
+        Self {
+            fluid: Vector::<D>::zeros(),
+            wall: Vector::<D>::zeros(),
+        }
+    }
+
+    #[inline(always)]
+    fn add(&mut self, wall: bool, x: Vector<D>) {
+        if wall {
+            self.wall += x;
+        } else {
+            self.fluid += x;
+        }
+    }
+
+    #[inline(always)]
+    fn sub(&mut self, wall: bool, x: Vector<D>) {
+        if wall {
+            self.wall -= x;
+        } else {
+            self.fluid -= x;
+        }
+    }
+}
+
 /// The result of [`ForceContext::force`] for one fluid particle.
 struct Forces<const D: usize> {
     /// `dv/dt`.
@@ -1412,27 +1453,40 @@ impl<const D: usize, S: SolverShape<D>, KD: Kernel<D>, KP: Kernel<D>>
     /// Acceleration and `dρ/dt` of fluid particle `i` from its neighbours, the part of
     /// the acceleration due to wall neighbours (pressure, viscous, tensile), and the rates of
     /// the transport velocity and EDAC.
+    ///
+    /// `PLAIN` compiles the loop without the per-pair branches of the optional terms (EDAC's
+    /// mean subtraction, the difference and Adami pressure forms, the transport velocity,
+    /// the tensile control, continuity density): callers pass `true` only when
+    /// [`Self::is_plain`] holds, and the result is then bit-identical to `false`'s.
     #[inline]
-    fn force(&self, i: usize, neighbours: &[crate::neighbour::Neighbour<D>]) -> Forces<D> {
+    fn force<const PLAIN: bool>(
+        &self,
+        i: usize,
+        neighbours: &[crate::neighbour::Neighbour<D>],
+    ) -> Forces<D> {
         let (rho_i, v_i, coef_i) = (self.rho[i], self.v[i], self.coef[i]);
         let si = &self.shapes[i];
         // Fluid and wall contributions are summed apart (index 0: fluid, 1: walls) so that
         // the force on the walls is available without a second pass.
-        let mut a_p = [Vector::<D>::zeros(); 2];
-        let mut a_v = [Vector::<D>::zeros(); 2];
+        let mut a_p = BySide::<D>::zeros();
+        let mut a_v = BySide::<D>::zeros();
         let mut drho = 0.0;
         // The optional terms: `a_x` holds the pressure-like ones (Adami's form, Sun's
         // difference form, Monaghan's artificial stress), also split by side.
         let p_i = self.p[i];
-        let difference = self.tensile.is_some_and(|t| t.difference_form(p_i));
-        let standard = !difference && self.form != PressureForm::Adami2013;
-        let optional = self.transport.is_some() || self.tensile.is_some();
-        let mut a_x = [Vector::<D>::zeros(); 2];
+        let difference = !PLAIN && self.tensile.is_some_and(|t| t.difference_form(p_i));
+        let standard = PLAIN || (!difference && self.form != PressureForm::Adami2013);
+        let optional = !PLAIN && (self.transport.is_some() || self.tensile.is_some());
+        let mut a_x = BySide::<D>::zeros();
         let mut sums = TransportSums::<D>::default();
         let stress_i = self.tensile.map_or(0.0, |t| t.stress(p_i, rho_i));
         let me = self.transport_particle(i);
         // EDAC's `subtract_mean`: the pressure force sees p − p̄_i (coefficients p or p/ρ²).
-        let p_mean = self.p_mean.get(i).copied();
+        let p_mean = if PLAIN {
+            None
+        } else {
+            self.p_mean.get(i).copied()
+        };
         let unit = |rho: f64| match self.form {
             PressureForm::Monaghan1992 => 1.0 / (rho * rho),
             _ => 1.0,
@@ -1455,7 +1509,6 @@ impl<const D: usize, S: SolverShape<D>, KD: Kernel<D>, KP: Kernel<D>>
                 None => coef_j,
             };
             let wall = j >= self.nf;
-            let side = wall as usize;
             let pk = S::pair(self.rule, self.k_pressure, si, sj, r);
             if standard {
                 // Müller: coef = p, times ½ m_j/ρ_j (÷ρ_i below); Monaghan: coef = p/ρ², times m_j.
@@ -1463,7 +1516,7 @@ impl<const D: usize, S: SolverShape<D>, KD: Kernel<D>, KP: Kernel<D>>
                     PressureForm::Muller2003 => 0.5 * self.vol[j],
                     _ => m_j,
                 };
-                a_p[side] -= (pk.grad_i * coef_i + pk.grad_j * coef_j) * weight;
+                a_p.sub(wall, (pk.grad_i * coef_i + pk.grad_j * coef_j) * weight);
                 if let (true, Some(pm)) = (wall, p_mean) {
                     lost_p +=
                         (pk.grad_i * (pm * unit(rho_i)) + pk.grad_j * (pm * unit(rho_j))) * weight;
@@ -1471,12 +1524,15 @@ impl<const D: usize, S: SolverShape<D>, KD: Kernel<D>, KP: Kernel<D>>
             } else if difference {
                 // Sun et al. 2018: −(1/ρ_i) V_j (p_j − p_i) ḡ.
                 let g = (pk.grad_i + pk.grad_j) * 0.5;
-                a_x[side] -= g * (self.vol[j] * (self.p[j] - p_i) / rho_i);
+                a_x.sub(wall, g * (self.vol[j] * (self.p[j] - p_i) / rho_i));
             } else {
                 // Adami 2013: −(1/m_i)(V_i² + V_j²)(ρ_j p_i g_i + ρ_i p_j g_j)/(ρ_i + ρ_j).
                 let (vi, vj) = (self.vol[i], self.vol[j]);
                 let w = (vi * vi + vj * vj) / ((rho_i + rho_j) * self.m[i]);
-                a_x[side] -= (pk.grad_i * (rho_j * coef_i) + pk.grad_j * (rho_i * coef_j)) * w;
+                a_x.sub(
+                    wall,
+                    (pk.grad_i * (rho_j * coef_i) + pk.grad_j * (rho_i * coef_j)) * w,
+                );
                 if let (true, Some(pm)) = (wall, p_mean) {
                     lost_x += (pk.grad_i * (rho_j * pm) + pk.grad_j * (rho_i * pm)) * w;
                 }
@@ -1504,7 +1560,7 @@ impl<const D: usize, S: SolverShape<D>, KD: Kernel<D>, KP: Kernel<D>>
                     };
                     let f = t.pair_factor(stress_i, stress_j, w);
                     if f != 0.0 {
-                        a_x[side] -= g * (m_j * f);
+                        a_x.sub(wall, g * (m_j * f));
                     }
                 }
             }
@@ -1513,7 +1569,7 @@ impl<const D: usize, S: SolverShape<D>, KD: Kernel<D>, KP: Kernel<D>>
             } else {
                 self.v[j]
             };
-            if self.continuity {
+            if !PLAIN && self.continuity {
                 let gd = S::pair(self.rule, self.k_density, si, sj, r);
                 drho += m_j * (v_i - v_j).dot(&((gd.grad_i + gd.grad_j) * 0.5));
             }
@@ -1529,7 +1585,10 @@ impl<const D: usize, S: SolverShape<D>, KD: Kernel<D>, KP: Kernel<D>>
                         self.k_visc.value(r.norm())
                     };
                     // μ/ρ_i · m_j/ρ_j with μ = ρ₀ν: symmetric in i, j (momentum conserving).
-                    a_v[side] += (v_j - v_i) * (self.rho0_visc * nu * self.vol[j] / rho_i * l);
+                    a_v.add(
+                        wall,
+                        (v_j - v_i) * (self.rho0_visc * nu * self.vol[j] / rho_i * l),
+                    );
                 }
                 Viscosity::Morris1997 { nu, eta } => {
                     let g = self.mean_gradient(&pk, r);
@@ -1541,7 +1600,7 @@ impl<const D: usize, S: SolverShape<D>, KD: Kernel<D>, KP: Kernel<D>>
                         r.norm_squared(),
                         eta * eta * self.h * self.h,
                     );
-                    a_v[side] += (v_i - v_j) * (m_j * f);
+                    a_v.add(wall, (v_i - v_j) * (m_j * f));
                 }
                 Viscosity::Monaghan1992 { alpha, beta } => {
                     let vij = v_i - v_j;
@@ -1555,7 +1614,7 @@ impl<const D: usize, S: SolverShape<D>, KD: Kernel<D>, KP: Kernel<D>>
                         self.c0,
                         0.5 * (rho_i + rho_j),
                     );
-                    a_v[side] -= self.mean_gradient(&pk, r) * (m_j * pi);
+                    a_v.sub(wall, self.mean_gradient(&pk, r) * (m_j * pi));
                 }
             }
         }
@@ -1563,14 +1622,14 @@ impl<const D: usize, S: SolverShape<D>, KD: Kernel<D>, KP: Kernel<D>>
             PressureForm::Muller2003 => 1.0 / rho_i,
             _ => 1.0,
         };
-        let mut from_walls = a_p[1] * scale + a_v[1];
+        let mut from_walls = a_p.wall * scale + a_v.wall;
         let mut transport = Vector::<D>::zeros();
         if optional || !standard {
-            from_walls += a_x[1];
+            from_walls += a_x.wall;
         }
-        let mut a = a_p[0] * scale + a_v[0] + from_walls + self.g;
+        let mut a = a_p.fluid * scale + a_v.fluid + from_walls + self.g;
         if optional || !standard {
-            a += a_x[0];
+            a += a_x.fluid;
         }
         if p_mean.is_some() {
             from_walls -= lost_p * scale + lost_x;
@@ -1592,6 +1651,15 @@ impl<const D: usize, S: SolverShape<D>, KD: Kernel<D>, KP: Kernel<D>>
             from_walls,
             transport,
         }
+    }
+
+    /// Whether none of the optional per-pair terms is on (see [`Self::force`]).
+    fn is_plain(&self) -> bool {
+        self.p_mean.is_empty()
+            && self.tensile.is_none()
+            && self.transport.is_none()
+            && self.form != PressureForm::Adami2013
+            && !self.continuity
     }
 
     /// What the transport terms need of source `j` (walls carry no `δv`).
