@@ -1466,8 +1466,8 @@ impl<const D: usize, S: SolverShape<D>, KD: Kernel<D>, KP: Kernel<D>>
     ) -> Forces<D> {
         let (rho_i, v_i, coef_i) = (self.rho[i], self.v[i], self.coef[i]);
         let si = &self.shapes[i];
-        // Fluid and wall contributions are summed apart (index 0: fluid, 1: walls) so that
-        // the force on the walls is available without a second pass.
+        // Fluid and wall contributions are summed apart ([`BySide`]) so that the force on
+        // the walls is available without a second pass.
         let mut a_p = BySide::<D>::zeros();
         let mut a_v = BySide::<D>::zeros();
         let mut drho = 0.0;

@@ -205,6 +205,12 @@ impl<E> Csr<E> {
     }
 }
 
+/// Heap bytes held by a list of chunks (the chunks' own buffers and the list's).
+pub(crate) fn chunks_heap_bytes<E>(chunks: &Vec<Csr<E>>) -> usize {
+    chunks.iter().map(Csr::heap_bytes).sum::<usize>()
+        + chunks.capacity() * std::mem::size_of::<Csr<E>>()
+}
+
 /// CSR lists of one chunk of query particles, with their `r_ij`.
 pub type ChunkLists<const D: usize> = Csr<Neighbour<D>>;
 
@@ -240,8 +246,7 @@ impl<const D: usize> NeighbourLists<D> {
 
     /// Heap bytes held.
     pub fn heap_bytes(&self) -> usize {
-        self.chunks.iter().map(Csr::heap_bytes).sum::<usize>()
-            + self.chunks.capacity() * std::mem::size_of::<ChunkLists<D>>()
+        chunks_heap_bytes(&self.chunks)
     }
 
     /// Prepares `n` query particles worth of (cleared) chunks, keeping buffers.

@@ -12,6 +12,7 @@
 
 use super::{
     CHUNK, CellGrid, Csr, Domain, Neighbour, NeighbourError, NeighbourLists, Prune, Roles, accept,
+    chunks_heap_bytes,
 };
 use crate::math::Vector;
 use crate::smoothing::{Isotropic, KernelShape};
@@ -64,8 +65,7 @@ impl<const D: usize> VerletSearch<D> {
     /// Heap bytes held.
     pub fn heap_bytes(&self) -> usize {
         self.grid.heap_bytes()
-            + self.candidates.iter().map(Csr::heap_bytes).sum::<usize>()
-            + self.candidates.capacity() * std::mem::size_of::<Csr<u32>>()
+            + chunks_heap_bytes(&self.candidates)
             + self.built_at.capacity() * std::mem::size_of::<Vector<D>>()
             + self.partial_max.capacity() * 8
     }
