@@ -18,6 +18,10 @@
 //!    and extra stress ([`transport_velocity`](super::transport_velocity)), EDAC's `dp/dt`
 //!    ([`edac`](super::edac)) and the tensile control ([`tensile`](super::tensile));
 //!
+//! then, with continuity density, the **kick rate** `Σ_j m_j (a_i − a_j)·ḡ_ij` of `dρ/dt`
+//! (`continuity_kick_pass`), so that `ρ` drifts with the kicked velocity as the
+//! positions do (symplectic Euler for the acoustic pair `(ρ, v)`);
+//!
 //! and the **integrate** pass updates the fluid (moved by `Δt(v + δu)` with shifting) and accumulates the diagnostics and the
 //! failure checks per chunk (reduced in chunk order). Particles are reordered by cell every
 //! `reorder_every` steps for memory locality. After warm-up a step allocates nothing.
@@ -271,6 +275,11 @@ pub struct Solver<const D: usize, S: SolverShape<D>> {
     shapes: Vec<S>,
     acc: Vec<Vector<D>>,
     drho: Vec<f64>,
+    /// Continuity density: `Σ_j m_j (a_i − a_j)·ḡ_ij` per fluid particle at the last
+    /// evaluation, the rate at which the kicks change `dρ/dt` (empty with summation density).
+    drho_kick: Vec<f64>,
+    /// The velocity kicks (in time) applied since the last evaluation.
+    kicked: f64,
     /// Pressure coefficient per source (see `coefficients`).
     coef: Vec<f64>,
     /// `m/ρ` per source.
@@ -416,6 +425,12 @@ impl<const D: usize, S: SolverShape<D>> Solver<D, S> {
             shapes: vec![S::default(); n],
             acc: vec![Vector::<D>::zeros(); nf],
             drho: vec![0.0; nf],
+            drho_kick: if matches!(terms.density, Density::Continuity { .. }) {
+                vec![0.0; nf]
+            } else {
+                Vec::new()
+            },
+            kicked: 0.0,
             coef: vec![0.0; ns],
             vol: vec![0.0; ns],
             wall_v: particles.v[nf..particles.n_sources()].to_vec(),
@@ -555,7 +570,7 @@ impl<const D: usize, S: SolverShape<D>> Solver<D, S> {
             + self.lists.heap_bytes()
             + self.shapes.capacity() * std::mem::size_of::<S>()
             + (self.acc.capacity() + self.wall_v.capacity()) * v
-            + self.drho.capacity() * 8
+            + (self.drho.capacity() + self.drho_kick.capacity()) * 8
             + (self.dp.capacity() + self.p_mean.capacity()) * 8
             + (self.transport_acc.capacity() + self.transport_dv.capacity()) * v
             + self.wall_force_chunks.capacity() * v
@@ -684,6 +699,9 @@ impl<const D: usize, S: SolverShape<D>> Solver<D, S> {
             if lo == 0 {
                 permute(&mut self.acc, &self.order, &mut self.tmp_v);
                 permute(&mut self.drho, &self.order, &mut self.tmp_s);
+                if !self.drho_kick.is_empty() {
+                    permute(&mut self.drho_kick, &self.order, &mut self.tmp_s);
+                }
                 if !self.transport_dv.is_empty() {
                     permute(&mut self.transport_acc, &self.order, &mut self.tmp_v);
                     permute(&mut self.transport_dv, &self.order, &mut self.tmp_v);
@@ -771,6 +789,7 @@ impl<const D: usize, S: SolverShape<D>> Solver<D, S> {
         }
         self.pairs += self.lists.pairs_in(0..nf) as u64;
         self.have_acc = true;
+        self.kicked = 0.0;
         Ok(())
     }
 
@@ -1017,7 +1036,41 @@ impl<const D: usize, S: SolverShape<D>> Solver<D, S> {
                     });
             }
         }
+        if self.continuity {
+            self.continuity_kick_pass(kd);
+        }
         self.times.forces += t5.elapsed();
+    }
+
+    /// Continuity density: `Σ_j m_j (a_i − a_j)·ḡ_ij` of every fluid particle (`ḡ` the pair
+    /// rule's mean density-kernel gradient, `a_j = 0` for walls), so that the drift can
+    /// advance `ρ` with the velocity the positions move with. Symplectic Euler then updates
+    /// `v` from the old density and `(x, ρ)` from the new velocity; updating `ρ` and `v` both
+    /// from the old state (explicit Euler for the acoustic pair) grows every acoustic mode
+    /// whose physical or numerical viscosity does not damp it (the same reasoning as EDAC's
+    /// pressure, [`Self::edac_pass`]).
+    fn continuity_kick_pass<KD: Kernel<D>>(&mut self, kd: &KD) {
+        let nf = self.particles.n_fluid();
+        let m = &self.particles.m;
+        let (lists, shapes, rule, acc) = (&self.lists, &self.shapes, self.rule, &self.acc);
+        self.drho_kick
+            .par_chunks_mut(CHUNK)
+            .enumerate()
+            .for_each(|(c, out_c)| {
+                let chunk = &lists.chunks[c];
+                for (kk, out) in out_c.iter_mut().enumerate() {
+                    let i = c * CHUNK + kk;
+                    let si = &shapes[i];
+                    let mut sum = 0.0;
+                    for nb in chunk.of(kk) {
+                        let j = nb.j as usize;
+                        let gd = S::pair(rule, kd, si, &shapes[j], &nb.r);
+                        let a_j = if j < nf { acc[j] } else { Vector::<D>::zeros() };
+                        sum += m[j] * (acc[i] - a_j).dot(&((gd.grad_i + gd.grad_j) * 0.5));
+                    }
+                    *out = sum;
+                }
+            });
     }
 
     /// EDAC ([`edac`](super::edac)): `dp/dt` of every fluid particle from the current
@@ -1083,7 +1136,12 @@ impl<const D: usize, S: SolverShape<D>> Solver<D, S> {
         let nf = self.particles.n_fluid();
         let domain = self.domain;
         let kick = fraction * dt;
-        let continuity = self.continuity;
+        self.kicked += kick;
+        // Continuity density drifts like the positions, with the velocity they drift with:
+        // `dρ/dt` at the kicked velocity is the evaluation's value plus `kicked·Σ m_j a_ij·ḡ`
+        // (the continuity term is linear in v; the walls' velocities are held at the values
+        // the evaluation extrapolated).
+        let (continuity, kicked) = (self.continuity && drift, self.kicked);
         // The transport velocity's correction of this kick, `δv = kick·(dṽ/dt − dv/dt)`.
         let transport = drift && self.transport.is_some();
         if transport {
@@ -1095,6 +1153,7 @@ impl<const D: usize, S: SolverShape<D>> Solver<D, S> {
         }
         let Particles { x, v, rho, .. } = &mut self.particles;
         let (acc, drho, dv) = (&self.acc, &self.drho, &self.transport_dv);
+        let drho_kick = &self.drho_kick;
         let shift = self
             .renorm
             .as_ref()
@@ -1110,7 +1169,7 @@ impl<const D: usize, S: SolverShape<D>> Solver<D, S> {
                     let i = c * CHUNK + k;
                     v_c[k] += acc[i] * kick;
                     if continuity {
-                        rho_c[k] += drho[i] * kick;
+                        rho_c[k] += (drho[i] + kicked * drho_kick[i]) * dt;
                     }
                     if drift {
                         let u = if transport { v_c[k] + dv[i] } else { v_c[k] };

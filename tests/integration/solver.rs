@@ -548,3 +548,59 @@ fn three_dimensional_dam_break_runs_and_conserves_mass() {
         assert!(d.momentum[2] < 0.0 && d.speed_max > 0.3, "{d:?}");
     }
 }
+
+/// An inviscid standing acoustic wave `v_x = ε sin(2πx)` in a periodic box with continuity
+/// density (no viscosity, no diffusion: nothing damps it), run for ~9 acoustic periods at the
+/// default CFL step. Symplectic Euler (`v` from the old density, `ρ` and `x` from the new
+/// velocity) keeps its amplitude bounded, with both integrators; advancing `ρ` and `v` both
+/// from the old state (explicit Euler for the acoustic pair) multiplies it by
+/// `≈ 1 + (ωΔt)²/2` a step, here `ωΔt ≈ 0.15`, ×70 over the run.
+#[test]
+fn continuity_density_keeps_an_inviscid_acoustic_wave_bounded() {
+    for integrator in [Integrator::SymplecticEuler, Integrator::Leapfrog] {
+        let (dx, c0, eps) = (1.0 / 32.0, 10.0, 0.01);
+        let mut s =
+            scene::periodic_box::<2>(&Vector::<2>::new(1.0, 1.0), dx, 3.0 * dx, 1.0, 0.0, 0);
+        for k in 0..s.particles.len() {
+            let x = s.particles.x[k][0];
+            s.particles.v[k] = Vector::<2>::new(eps * (TAU * x).sin(), 0.0);
+        }
+        let terms = SphTerms {
+            eos: Eos::Linear {
+                sound: SoundSpeed::Given { c0 },
+                clamp_negative: false,
+            },
+            pressure: Pressure {
+                form: PressureForm::Monaghan1992,
+                kernel: KernelKind::WendlandC2,
+            },
+            density: Density::Continuity {
+                kernel: KernelKind::WendlandC2,
+            },
+            viscosity: Viscosity::None,
+            ..SphTerms::default()
+        };
+        let config = RunConfig {
+            integrator,
+            ..RunConfig::default()
+        };
+        let mut sim = Simulation::new(Method::Sph(terms), s, config).unwrap();
+        let mut peak: f64 = 0.0;
+        let out = sim.run(0.9, 1_000_000, |p, _| {
+            let vmax = p.v[..p.n_fluid()]
+                .iter()
+                .map(|v| v.norm())
+                .fold(0.0, f64::max);
+            peak = peak.max(vmax);
+        });
+        let Outcome::Completed { steps, .. } = out else {
+            panic!("{integrator:?}: {out:?}");
+        };
+        assert!(steps > 300, "{integrator:?}: {steps} steps");
+        // The wave exchanges kinetic and acoustic energy; its speed amplitude stays ε.
+        assert!(
+            peak < 1.1 * eps,
+            "{integrator:?}: peak |v| {peak:e} against ε = {eps:e}"
+        );
+    }
+}
