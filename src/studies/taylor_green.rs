@@ -8,7 +8,9 @@
 //! The exact kinetic energy decays as `e^{2bt}`, `b = −8π²ν`.
 //!
 //! Per case: `ke_over_exact`, `vmax_over_exact` at the end (`E/E₀` over `e^{2bt}`, `max|v|/U`
-//! over `e^{bt}`), `nu_ratio` = `ν_eff/ν` from the least-squares slope `s` of `ln(E/E₀)`
+//! over `e^{bt}`), `vmax_worst_rel_err` = the largest `|max|v|/(U e^{bt}) − 1|` over all
+//! samples (a lattice break-up shows as a burst of particle speed that the end value and the
+//! energy fit can miss), `nu_ratio` = `ν_eff/ν` from the least-squares slope `s` of `ln(E/E₀)`
 //! against `t` over the samples (`ν_eff/ν = s/(2b)`) with its interval `nu_ratio_lo/hi`,
 //! `decay_rate_rel_err` = `|ν_eff/ν − 1|` (the relative error of the fitted decay rate),
 //! `l1_error` (time-averaged `Σ|v − v_exact| / Σ|v_exact|` at the particles), the a-priori
@@ -21,8 +23,9 @@
 //! `particle_steps`, `pair_evaluations`, `steps`, `a_mean`, `a_max`, `a_clamped_fraction`.
 //!
 //! The summary gives each eSPH case the verdict "less / same / more diffusive than SPH at
-//! equal cost" against SPH-Müller (same viscosity term, same lattice and Re), whose
-//! `ν_eff/ν` is interpolated in log(pair evaluations) across resolutions.
+//! equal cost" against the SPH method its `sph_reference` names (SPH-Müller for the classic
+//! groups, the SPH entry with the same terms for each modern group) on the same lattice, Re
+//! and end time, whose `ν_eff/ν` is interpolated in log(pair evaluations) across resolutions.
 //!
 //! Entry point: [`TaylorGreenStudy`].
 
@@ -192,6 +195,7 @@ fn run(case: &Case, s: &Setup, progress: &Progress) -> Result<CaseOutput, CaseEr
     let (mut ts, mut lnke) = (vec![0.0], vec![0.0]);
     let mut sums = [0.0; 6];
     let mut samples = 0usize;
+    let mut vmax_worst = (vmax0 / u0 - 1.0).abs();
     let n_samples = (p.t_end / p.sample_dt).round() as usize;
     for k in 1..=n_samples {
         let target = k as f64 * p.sample_dt;
@@ -205,6 +209,7 @@ fn run(case: &Case, s: &Setup, progress: &Progress) -> Result<CaseOutput, CaseEr
         if e.is_nan() || e <= 0.0 {
             break;
         }
+        vmax_worst = vmax_worst.max((vm / tg.vmax_ratio(t) - 1.0).abs());
         ts.push(t);
         lnke.push(e.ln());
         let pt = run.particles();
@@ -242,6 +247,7 @@ fn run(case: &Case, s: &Setup, progress: &Progress) -> Result<CaseOutput, CaseEr
         "vmax_over_exact",
         end(vmax(run.particles()) / u0 / tg.vmax_ratio(t_last)),
     );
+    out.metric("vmax_worst_rel_err", end(vmax_worst));
     out.metric(
         "l1_error",
         end(if samples > 0 {
@@ -312,7 +318,7 @@ impl Row<'_> {
     }
 }
 
-/// `y` of the SPH-Müller points `(log pairs, y)` at `log pairs = x`, linear in between and
+/// `y` of the SPH reference points `(log pairs, y)` at `log pairs = x`, linear in between and
 /// held at the ends; the flag says whether `x` was outside the range.
 fn interpolate(points: &[(f64, f64)], x: f64) -> Option<(f64, bool)> {
     let first = points.first()?;
@@ -356,11 +362,11 @@ fn summarise(input: &SummaryInput<'_>) -> Result<Summary, CaseError> {
 
     let _ = writeln!(
         md,
-        "### Effective viscosity and decay\n\nν_eff/ν from the least-squares slope of ln(E/E₀) against t (interval in brackets); Λ is the a-priori lattice factor of the viscous operator for the vortex's wave vector; E/E_exact and max|v|/exact at the end time; L1 is Σ|v − v_exact|/Σ|v_exact| averaged over samples. eSPH: ν_∥ = ⟨a²⟩ν and ν_⊥ = ⟨b²⟩ν (method note, `metric` mode), predicted ν_eff/ν (see the module doc), verdict against SPH-Müller at equal cost (pair evaluations).\n"
+        "### Effective viscosity and decay\n\nν_eff/ν from the least-squares slope of ln(E/E₀) against t (interval in brackets); Λ is the a-priori lattice factor of the viscous operator for the vortex's wave vector; E/E_exact and max|v|/exact at the end time, the worst |max|v|/exact − 1| over all samples; L1 is Σ|v − v_exact|/Σ|v_exact| averaged over samples. eSPH: ν_∥ = ⟨a²⟩ν and ν_⊥ = ⟨b²⟩ν (method note, `metric` mode), predicted ν_eff/ν (see the module doc), verdict against the case's SPH reference (SPH-Müller, or the SPH entry with the same terms for a modern group) at equal cost (pair evaluations) and the same end time.\n"
     );
     let _ = writeln!(
         md,
-        "| method | Re | jitter | nx | status | ν_eff/ν | Λ | E/E_exact | max\\|v\\|/exact | L1 | ā | clamped | ν_∥/ν | ν_⊥/ν | predicted ν_eff/ν | pairs | verdict |\n| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"
+        "| method | Re | jitter | nx | t_end | status | ν_eff/ν | Λ | E/E_exact | max\\|v\\|/exact | worst \\|max\\|v\\|/exact − 1\\| | L1 | ā | clamped | ν_∥/ν | ν_⊥/ν | predicted ν_eff/ν | pairs | verdict |\n| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"
     );
     for r in &rows {
         let status = r.out.status.table_cell("t", "");
@@ -373,6 +379,7 @@ fn summarise(input: &SummaryInput<'_>) -> Result<Summary, CaseError> {
                         q.method.id == r.p.sph_reference
                             && q.p.re == r.p.re
                             && q.p.jitter == r.p.jitter
+                            && q.p.t_end == r.p.t_end
                     })
                     .map(|q| {
                         let half = 0.5 * (get(q.out, "nu_ratio_hi") - get(q.out, "nu_ratio_lo"));
@@ -441,17 +448,19 @@ fn summarise(input: &SummaryInput<'_>) -> Result<Summary, CaseError> {
         }
         let _ = writeln!(
             md,
-            "| {} | {} | {} | {} | {status} | {} [{}, {}] | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {verdict} |",
+            "| {} | {} | {} | {} | {} | {status} | {} [{}, {}] | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {verdict} |",
             r.key,
             r.p.re,
             r.p.jitter,
             r.p.nx,
+            r.p.t_end,
             fmt_sig(get(r.out, "nu_ratio"), 4),
             fmt_sig(get(r.out, "nu_ratio_lo"), 3),
             fmt_sig(get(r.out, "nu_ratio_hi"), 3),
             fmt_sig(get(r.out, "lattice_factor"), 3),
             fmt_sig(get(r.out, "ke_over_exact"), 3),
             fmt_sig(get(r.out, "vmax_over_exact"), 3),
+            fmt_sig(get(r.out, "vmax_worst_rel_err"), 2),
             fmt_sig(get(r.out, "l1_error"), 3),
             fmt_sig(get(r.out, "a_mean"), 4),
             fmt_sig(get(r.out, "a_clamped_fraction"), 2),
@@ -549,48 +558,62 @@ fn summarise(input: &SummaryInput<'_>) -> Result<Summary, CaseError> {
     let mut nxs: Vec<usize> = rows.iter().map(|r| r.p.nx).collect();
     nxs.sort();
     nxs.dedup();
+    let mut t_ends: Vec<f64> = rows.iter().map(|r| r.p.t_end).collect();
+    t_ends.sort_by(f64::total_cmp);
+    t_ends.dedup();
+    let mut panels: Vec<(f64, f64, usize, f64)> = Vec::new();
     for &(re, jitter) in &lattices {
         for &nx in &nxs {
-            let sel: Vec<&Row<'_>> = rows
-                .iter()
-                .filter(|r| r.p.re == re && r.p.jitter == jitter && r.p.nx == nx)
-                .collect();
-            if sel.is_empty() {
-                continue;
+            for &t_end in &t_ends {
+                panels.push((re, jitter, nx, t_end));
             }
-            let Some(t_end) = sel.first().map(|r| r.p.t_end) else {
-                continue;
-            };
-            let mut fig = Figure::new(
-                format!(
-                    "decay_re{}_jitter{}_nx{nx}",
-                    re,
-                    jitter.to_string().replace('.', "p")
-                ),
-                format!("Kinetic energy decay, Re = {re}, jitter {jitter}·Δx, nx = {nx}"),
-                Axis::linear("t", "L/U"),
-                Axis::log("E/E₀", "1"),
-            );
-            let tg = TaylorGreen {
-                u0: 1.0,
-                length: 1.0,
-                nu: 1.0 / re,
-                rho: 1.0,
-            };
-            fig.push(Curve::reference(
-                "exact exp(2bt)",
-                (0..=20)
-                    .map(|k| {
-                        let t = t_end * k as f64 / 20.0;
-                        (t, tg.kinetic_energy_ratio(t))
-                    })
-                    .collect(),
-            ));
-            for r in sel.iter().take(7) {
-                fig.push(Curve::line(r.key.clone(), decay(r, 2)));
-            }
-            s.figures.push(fig);
         }
+    }
+    for (re, jitter, nx, t_end) in panels {
+        let sel: Vec<&Row<'_>> = rows
+            .iter()
+            .filter(|r| r.p.re == re && r.p.jitter == jitter && r.p.nx == nx && r.p.t_end == t_end)
+            .collect();
+        if sel.is_empty() {
+            continue;
+        }
+        // The first end time keeps the plain name; a group run longer gets its own figure.
+        let suffix = if t_end == t_ends[0] {
+            String::new()
+        } else {
+            format!("_t{}", t_end.to_string().replace('.', "p"))
+        };
+        let mut fig = Figure::new(
+            format!(
+                "decay_re{}_jitter{}_nx{nx}{suffix}",
+                re,
+                jitter.to_string().replace('.', "p")
+            ),
+            format!(
+                "Kinetic energy decay, Re = {re}, jitter {jitter}·Δx, nx = {nx}, to t = {t_end}"
+            ),
+            Axis::linear("t", "L/U"),
+            Axis::log("E/E₀", "1"),
+        );
+        let tg = TaylorGreen {
+            u0: 1.0,
+            length: 1.0,
+            nu: 1.0 / re,
+            rho: 1.0,
+        };
+        fig.push(Curve::reference(
+            "exact exp(2bt)",
+            (0..=20)
+                .map(|k| {
+                    let t = t_end * k as f64 / 20.0;
+                    (t, tg.kinetic_energy_ratio(t))
+                })
+                .collect(),
+        ));
+        for r in sel.iter().take(7) {
+            fig.push(Curve::line(r.key.clone(), decay(r, 2)));
+        }
+        s.figures.push(fig);
     }
     for &(re, jitter) in &lattices {
         let mut fig = Figure::new(
@@ -612,12 +635,19 @@ fn summarise(input: &SummaryInput<'_>) -> Result<Summary, CaseError> {
                 fig.push(Curve::line(key.clone(), pts));
             }
         }
-        let lat: Vec<(f64, f64)> = rows
-            .iter()
-            .filter(|r| r.method.id == r.p.sph_reference && r.p.re == re && r.p.jitter == jitter)
-            .map(|r| (r.p.nx as f64, get(r.out, "lattice_factor")))
-            .collect();
-        fig.push(Curve::reference("Λ (Müller, a priori)", lat));
+        let mut references: Vec<&str> = rows.iter().map(|r| r.p.sph_reference.as_str()).collect();
+        references.sort_unstable();
+        references.dedup();
+        for id in references {
+            let lat: Vec<(f64, f64)> = rows
+                .iter()
+                .filter(|r| r.method.id == id && r.p.re == re && r.p.jitter == jitter)
+                .map(|r| (r.p.nx as f64, get(r.out, "lattice_factor")))
+                .collect();
+            if !lat.is_empty() {
+                fig.push(Curve::reference(format!("Λ ({id}, a priori)"), lat));
+            }
+        }
         s.figures.push(fig);
     }
     for &nx in &nxs {
