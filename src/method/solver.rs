@@ -910,19 +910,11 @@ impl<const D: usize, S: SolverShape<D>> Solver<D, S> {
                 });
         }
         if !self.p_mean.is_empty() {
-            let (lists, p) = (&self.lists, &self.particles.p);
-            self.p_mean
-                .par_chunks_mut(CHUNK)
-                .enumerate()
-                .for_each(|(c, pm_c)| {
-                    let chunk = &lists.chunks[c];
-                    for (kk, pm) in pm_c.iter_mut().enumerate() {
-                        let i = c * CHUNK + kk;
-                        let nb = chunk.of(kk);
-                        let sum = nb.iter().fold(p[i], |s, n| s + p[n.j as usize]);
-                        *pm = sum / (nb.len() + 1) as f64;
-                    }
-                });
+            let p = &self.particles.p;
+            self.lists.map_into(&mut self.p_mean, |i, nb| {
+                let sum = nb.iter().fold(p[i], |s, n| s + p[n.j as usize]);
+                sum / (nb.len() + 1) as f64
+            });
         }
         let t4 = Instant::now();
         self.times.walls += t4 - t3;
@@ -1052,25 +1044,18 @@ impl<const D: usize, S: SolverShape<D>> Solver<D, S> {
     fn continuity_kick_pass<KD: Kernel<D>>(&mut self, kd: &KD) {
         let nf = self.particles.n_fluid();
         let m = &self.particles.m;
-        let (lists, shapes, rule, acc) = (&self.lists, &self.shapes, self.rule, &self.acc);
-        self.drho_kick
-            .par_chunks_mut(CHUNK)
-            .enumerate()
-            .for_each(|(c, out_c)| {
-                let chunk = &lists.chunks[c];
-                for (kk, out) in out_c.iter_mut().enumerate() {
-                    let i = c * CHUNK + kk;
-                    let si = &shapes[i];
-                    let mut sum = 0.0;
-                    for nb in chunk.of(kk) {
-                        let j = nb.j as usize;
-                        let gd = S::pair(rule, kd, si, &shapes[j], &nb.r);
-                        let a_j = if j < nf { acc[j] } else { Vector::<D>::zeros() };
-                        sum += m[j] * (acc[i] - a_j).dot(&((gd.grad_i + gd.grad_j) * 0.5));
-                    }
-                    *out = sum;
-                }
-            });
+        let (shapes, rule, acc) = (&self.shapes, self.rule, &self.acc);
+        self.lists.map_into(&mut self.drho_kick, |i, neighbours| {
+            let si = &shapes[i];
+            let mut sum = 0.0;
+            for nb in neighbours {
+                let j = nb.j as usize;
+                let gd = S::pair(rule, kd, si, &shapes[j], &nb.r);
+                let a_j = if j < nf { acc[j] } else { Vector::<D>::zeros() };
+                sum += m[j] * (acc[i] - a_j).dot(&((gd.grad_i + gd.grad_j) * 0.5));
+            }
+            sum
+        });
     }
 
     /// EDAC ([`edac`](super::edac)): `dp/dt` of every fluid particle from the current
@@ -1084,38 +1069,31 @@ impl<const D: usize, S: SolverShape<D>> Solver<D, S> {
         let nf = self.particles.n_fluid();
         {
             let Particles { m, v, rho, p, .. } = &self.particles;
-            let (lists, shapes, rule, vol) = (&self.lists, &self.shapes, self.rule, &self.vol);
-            self.dp
-                .par_chunks_mut(CHUNK)
-                .enumerate()
-                .for_each(|(c, dp_c)| {
-                    let chunk = &lists.chunks[c];
-                    for (kk, dp) in dp_c.iter_mut().enumerate() {
-                        let i = c * CHUNK + kk;
-                        let si = &shapes[i];
-                        let mut sum = 0.0;
-                        for nb in chunk.of(kk) {
-                            let j = nb.j as usize;
-                            let pk = S::pair(rule, kp, si, &shapes[j], &nb.r);
-                            let g = (pk.grad_i + pk.grad_j) * 0.5;
-                            // Walls enter with their prescribed velocity.
-                            sum += e.pair(
-                                m[i],
-                                m[j],
-                                rho[i],
-                                rho[j],
-                                vol[i],
-                                vol[j],
-                                p[i],
-                                p[j],
-                                &(v[i] - v[j]),
-                                &nb.r,
-                                &g,
-                            );
-                        }
-                        *dp = sum;
-                    }
-                });
+            let (shapes, rule, vol) = (&self.shapes, self.rule, &self.vol);
+            self.lists.map_into(&mut self.dp, |i, neighbours| {
+                let si = &shapes[i];
+                let mut sum = 0.0;
+                for nb in neighbours {
+                    let j = nb.j as usize;
+                    let pk = S::pair(rule, kp, si, &shapes[j], &nb.r);
+                    let g = (pk.grad_i + pk.grad_j) * 0.5;
+                    // Walls enter with their prescribed velocity.
+                    sum += e.pair(
+                        m[i],
+                        m[j],
+                        rho[i],
+                        rho[j],
+                        vol[i],
+                        vol[j],
+                        p[i],
+                        p[j],
+                        &(v[i] - v[j]),
+                        &nb.r,
+                        &g,
+                    );
+                }
+                sum
+            });
         }
         let step = self.pressure_step;
         let Particles { m, rho, p, .. } = &mut self.particles;

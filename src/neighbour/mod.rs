@@ -29,6 +29,7 @@ pub use grid::CellGrid;
 pub use verlet::VerletSearch;
 
 use crate::math::Vector;
+use rayon::prelude::*;
 use std::fmt;
 
 /// Query particles per chunk of the neighbour lists (and per task of every solver pass).
@@ -247,6 +248,20 @@ impl<const D: usize> NeighbourLists<D> {
     /// Heap bytes held.
     pub fn heap_bytes(&self) -> usize {
         chunks_heap_bytes(&self.chunks)
+    }
+
+    /// `out[i] = f(i, neighbours of i)` for the first `out.len()` query particles, a rayon
+    /// task per chunk writing only its own chunk (gather style: the result does not depend on
+    /// the thread count).
+    pub fn map_into<T: Send>(&self, out: &mut [T], f: impl Fn(usize, &[Neighbour<D>]) -> T + Sync) {
+        out.par_chunks_mut(CHUNK)
+            .zip(self.chunks.par_iter())
+            .enumerate()
+            .for_each(|(c, (out_c, chunk))| {
+                for (kk, o) in out_c.iter_mut().enumerate() {
+                    *o = f(c * CHUNK + kk, chunk.of(kk));
+                }
+            });
     }
 
     /// Prepares `n` query particles worth of (cleared) chunks, keeping buffers.
