@@ -182,6 +182,8 @@ fn a_cached_result_is_bit_identical_to_a_fresh_one_pictures_included() {
         "--set",
         "sweep.convergence.resolution=[8]",
         "--set",
+        "sweep.modern.resolution=[8]",
+        "--set",
         "t_end_front_scale=1.0",
         "--set",
         "snapshots_front_scale=[0.5]",
@@ -197,7 +199,7 @@ fn a_cached_result_is_bit_identical_to_a_fresh_one_pictures_included() {
     };
     run("a", &[]);
     let cached = run("a", &[]);
-    assert!(cached.contains("2 of 2 cases cached"), "{cached}");
+    assert!(cached.contains("4 of 4 cases cached"), "{cached}");
     run("b", &["--fresh"]);
     let (a, b) = (d.join("a/dam-break"), d.join("b/dam-break"));
     let mut names: Vec<String> = std::fs::read_dir(&a)

@@ -228,6 +228,8 @@ fn a_dam_break_in_another_tank_writes_its_wall_pressure_and_vtk_series() {
             "sweep.convergence.method=[\"sph\"]",
             "--set",
             "sweep.convergence.resolution=[30]",
+            "--set",
+            "sweep.modern.resolution=[30]",
             "--vtk-every",
             "0.25",
             "--out",
