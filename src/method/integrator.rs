@@ -6,6 +6,10 @@
 //!   `x^{n+1} = xⁿ + Δt v^{n+½}`, `v^{n+1} = v^{n+½} + ½Δt a^{n+1}`, with `a^{n+1}` evaluated
 //!   at `(x^{n+1}, v^{n+½})`; one force evaluation per step.
 //!
+//! Continuity density moves with the positions in both: `ρ ← ρ + Δt dρ/dt` at the velocity
+//! the drift uses (the solver's kick-rate pass), so that `(ρ, v)` is integrated
+//! symplectically like `(x, v)`.
+//!
 //! [`StepControl::Adaptive`] takes the smallest of (Monaghan 1992; Morris et al. 1997):
 //!
 //! ```text
