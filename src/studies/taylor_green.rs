@@ -638,15 +638,25 @@ fn summarise(input: &SummaryInput<'_>) -> Result<Summary, CaseError> {
         let mut references: Vec<&str> = rows.iter().map(|r| r.p.sph_reference.as_str()).collect();
         references.sort_unstable();
         references.dedup();
+        // One curve per distinct Λ series (references with the same viscous operator share
+        // it), labelled with every reference that has it.
+        let mut curves: Vec<(String, Vec<(f64, f64)>)> = Vec::new();
         for id in references {
             let lat: Vec<(f64, f64)> = rows
                 .iter()
                 .filter(|r| r.method.id == id && r.p.re == re && r.p.jitter == jitter)
                 .map(|r| (r.p.nx as f64, get(r.out, "lattice_factor")))
                 .collect();
-            if !lat.is_empty() {
-                fig.push(Curve::reference(format!("Λ ({id}, a priori)"), lat));
+            if lat.is_empty() {
+                continue;
             }
+            match curves.iter_mut().find(|(_, l)| *l == lat) {
+                Some((ids, _)) => *ids = format!("{ids}, {id}"),
+                None => curves.push((id.to_string(), lat)),
+            }
+        }
+        for (ids, lat) in curves {
+            fig.push(Curve::reference(format!("Λ ({ids}, a priori)"), lat));
         }
         s.figures.push(fig);
     }
