@@ -230,6 +230,10 @@ fn a_dam_break_in_another_tank_writes_its_wall_pressure_and_vtk_series() {
             "sweep.convergence.resolution=[30]",
             "--set",
             "sweep.modern.resolution=[30]",
+            // The test reads the probes and the VTK series, not the comparison: one modern
+            // method is enough (eSPH-δ⁺ at 2× its cost would only lengthen the test).
+            "--set",
+            "sweep.modern.method=[\"delta_plus_sph\"]",
             "--vtk-every",
             "0.25",
             "--out",
