@@ -31,7 +31,9 @@
 //! the peak `|ω|` across the wake (`|y − y_c| ≤ 2D`) recorded at each of `stations`
 //! (distances from the cylinder centre, in D); `omega_peak.x<s>` is its window mean and
 //! `omega_decay` the least-squares slope of `ln ω_peak` against `x/D` (per D, negative when
-//! the vortices weaken downstream: the diffusion measure); `wake_void_fraction` is the window
+//! the vortices weaken downstream: the diffusion measure), `omega_decay_ci_half` its
+//! batch-means half-width at `confidence` and `omega_decay_rel_ci` that over `|omega_decay|`
+//! (what a claim compares it with); `wake_void_fraction` is the window
 //! mean of `wake_void_fraction`'s share of empty nodes behind the cylinder (the tensile
 //! instability's void in the recirculation bubble), `recirculation_length` the distance
 //! `L_w/D` from the rear of the cylinder to the end of the window-mean reverse flow on the
@@ -241,6 +243,43 @@ fn setup(case: &Case) -> Result<Setup, InputError> {
 /// 12 % between windows of one SPH run (D/Δx = 20, Re = 100: −0.208 over t = 20–40 and
 /// −0.234 over 20–60 D/U), so differences below 15 % are not evidence.
 const DECAY_SCATTER: f64 = 0.15;
+
+/// Batches of the window's vorticity snapshots behind [`decay_batch_half_width`].
+const DECAY_BATCHES: usize = 4;
+
+/// The uncertainty of `omega_decay` by batch means (Flyvbjerg & Petersen 1989; the standard
+/// treatment of a correlated series): the window's snapshots are cut into
+/// [`DECAY_BATCHES`] contiguous batches, each batch's decay is the slope of `ln` of its own
+/// station means, and the Student-t half-width (at `level`) of the mean of those slopes,
+/// `t_{B−1} s/√B`, is returned. Four batches of the quick window's 20 snapshots span about
+/// one shedding period each (St ≈ 0.17, one snapshot a D/U), so neighbouring batches are
+/// treated as independent; NaN with fewer than two usable batches.
+fn decay_batch_half_width(stations: &[f64], peaks: &[Vec<f64>], level: f64) -> f64 {
+    let n = peaks.iter().map(Vec::len).min().unwrap_or(0);
+    let len = n / DECAY_BATCHES;
+    if len == 0 {
+        return f64::NAN;
+    }
+    let slopes: Vec<f64> = (0..DECAY_BATCHES)
+        .filter_map(|b| {
+            let (xs, ys): (Vec<f64>, Vec<f64>) = stations
+                .iter()
+                .zip(peaks)
+                .map(|(s, w)| {
+                    let batch = &w[b * len..(b + 1) * len];
+                    (*s, batch.iter().sum::<f64>() / len as f64)
+                })
+                .filter(|(_, m)| *m > 0.0)
+                .map(|(s, m)| (s, m.ln()))
+                .unzip();
+            linear_fit(&xs, &ys, level).map(|f| f.slope)
+        })
+        .collect();
+    if slopes.len() < 2 {
+        return f64::NAN;
+    }
+    mean_interval(&slopes, level).1
+}
 
 /// Williamson 1988's fit `St = −3.3265/Re + 0.1816 + 1.6e-4 Re` (Phys. Fluids 31:2742),
 /// tabulated in `reference/cylinder_strouhal_vs_re_fits.csv`; NaN below the onset Re ≈ 47.
@@ -529,6 +568,12 @@ fn run(case: &Case, s: &Setup, progress: &Progress) -> Result<CaseOutput, CaseEr
         f64::NAN
     };
     out.metric("omega_decay", decay);
+    let decay_half = nan_unless(
+        ok,
+        decay_batch_half_width(&p.stations, &peaks, p.confidence),
+    );
+    out.metric("omega_decay_ci_half", decay_half);
+    out.metric("omega_decay_rel_ci", decay_half / decay.abs());
     out.metric(
         "wake_void_fraction",
         nan_unless(ok && !voids.is_empty(), mean(&voids)),

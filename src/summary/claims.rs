@@ -74,6 +74,14 @@ pub struct TestSpec {
     /// What a selected value from a case that did not complete makes of the test.
     #[serde(default)]
     pub on_incomplete: OnIncomplete,
+    /// A metric holding each case's relative uncertainty of `metric` (a half-width over
+    /// `|metric|`, for example `omega_decay_rel_ci`). With it the test judges the interval
+    /// `value·(1 ± u)`, `u` the selected cases' largest spread (for `ratio`, the two sides'
+    /// combined in quadrature): *supported* only when the whole interval meets the rule, *not
+    /// supported* when none of it does, *inconclusive* when it straddles the target. Only
+    /// with `<=` and `>=`.
+    #[serde(default)]
+    pub spread: Option<String>,
 }
 
 /// One `[[claims]]` entry.
@@ -148,6 +156,12 @@ impl TestSpec {
         }
         if self.why.trim().is_empty() {
             return e("why", "must say why this test bears on the claim");
+        }
+        if self.spread.is_some() && !matches!(self.rule, Rule::Le | Rule::Ge) {
+            return e(
+                "spread",
+                "an uncertainty interval is judged against `<=` or `>=` only",
+            );
         }
         Ok(())
     }
@@ -335,6 +349,55 @@ fn evaluate_test(
     }
     if !value.is_finite() {
         return inconclusive(format!("value is {value}: {note}"));
+    }
+    if let Some(metric) = &t.spread {
+        let spread_of = |sel: &str| -> Result<f64, String> {
+            let v: Vec<f64> = select(d, metric, sel).iter().map(|m| m.value).collect();
+            if v.is_empty() {
+                return Err(format!(
+                    "no spread metric `{metric}` in cases `{sel}` of {}/metrics.csv",
+                    t.study
+                ));
+            }
+            // NaN (an uncomputable spread) propagates: the test is then inconclusive.
+            Ok(v.iter().fold(
+                0.0f64,
+                |m, x| if x.is_nan() { f64::NAN } else { m.max(x.abs()) },
+            ))
+        };
+        let u = match t.compare {
+            Compare::Value => spread_of(t.cases.as_deref().unwrap_or_default()),
+            Compare::Ratio => spread_of(t.sph.as_deref().unwrap_or_default())
+                .and_then(|a| spread_of(t.esph.as_deref().unwrap_or_default()).map(|b| a.hypot(b))),
+        };
+        let u = match u {
+            Ok(u) if u.is_finite() => u,
+            Ok(u) => return inconclusive(format!("spread `{metric}` is {u}: {note}")),
+            Err(e) => return inconclusive(e),
+        };
+        let (lo, hi) = (value * (1.0 - u), value * (1.0 + u));
+        let interval = format!(
+            "{note}; interval {}–{} (± {} %, `{metric}`)",
+            fmt_sig(lo.min(hi), 3),
+            fmt_sig(lo.max(hi), 3),
+            fmt_sig(100.0 * u, 2)
+        );
+        let verdict = match (t.passes(lo), t.passes(hi)) {
+            (true, true) => Verdict::Supported,
+            (false, false) => Verdict::NotSupported,
+            _ => Verdict::Inconclusive,
+        };
+        let note = if verdict == Verdict::Inconclusive {
+            format!("the interval straddles the target: {interval}")
+        } else {
+            interval
+        };
+        return TestResult {
+            spec: t.clone(),
+            value,
+            verdict,
+            note,
+        };
     }
     TestResult {
         spec: t.clone(),
@@ -585,6 +648,7 @@ mod tests {
             tolerance: None,
             why: "w".into(),
             on_incomplete: OnIncomplete::Fail,
+            spread: None,
         }
     }
 
@@ -668,6 +732,42 @@ mod tests {
     }
 
     #[test]
+    fn with_a_spread_a_ratio_inside_the_noise_is_inconclusive_not_support() {
+        // eSPH 0.8 of SPH against a target of 0.85: supported on the number alone, but with
+        // each side's relative uncertainty u the interval is 0.8·(1 ± u·√2).
+        let with = |u_sph: f64, u_esph: f64, target: f64| {
+            let d = data(&[
+                ("m=sph", "cost", 10.0),
+                ("m=sph", "cost_rel_ci", u_sph),
+                ("m=esph", "cost", 8.0),
+                ("m=esph", "cost_rel_ci", u_esph),
+            ]);
+            let mut t = ratio_test("s", target);
+            t.aggregate = Aggregate::Max;
+            t.spread = Some("cost_rel_ci".into());
+            let r = evaluate(&[claim(vec![t])], &["s"], &d);
+            (r[0].tests[0].verdict, r[0].tests[0].note.clone())
+        };
+        assert_eq!(with(0.0, 0.0, 0.85).0, Verdict::Supported);
+        assert_eq!(with(0.03, 0.04, 0.85).0, Verdict::Supported, "0.8 ± 5 %");
+        let (v, note) = with(0.2, 0.2, 0.85);
+        assert_eq!(v, Verdict::Inconclusive, "0.8 ± 28 % straddles 0.85");
+        assert!(note.contains("straddles"), "{note}");
+        assert_eq!(
+            with(0.2, 0.2, 0.5).0,
+            Verdict::NotSupported,
+            "0.8 ± 28 % > 0.5"
+        );
+        assert_eq!(with(f64::NAN, 0.1, 0.85).0, Verdict::Inconclusive);
+        let d = data(&[("m=sph", "cost", 10.0), ("m=esph", "cost", 8.0)]);
+        let mut t = ratio_test("s", 0.85);
+        t.spread = Some("cost_rel_ci".into());
+        let r = evaluate(&[claim(vec![t])], &["s"], &d);
+        assert_eq!(r[0].tests[0].verdict, Verdict::Inconclusive);
+        assert!(r[0].tests[0].note.contains("no spread metric"));
+    }
+
+    #[test]
     fn malformed_tests_are_rejected() {
         let mut t = ratio_test("s", 1.0);
         t.esph = None;
@@ -678,5 +778,9 @@ mod tests {
         let mut t = ratio_test("s", 1.0);
         t.aggregate = Aggregate::Each;
         assert_eq!(t.validate().unwrap_err().0, "aggregate");
+        let mut t = ratio_test("s", 1.0);
+        t.rule = Rule::AbsLe;
+        t.spread = Some("cost_rel_ci".into());
+        assert_eq!(t.validate().unwrap_err().0, "spread");
     }
 }
