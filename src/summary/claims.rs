@@ -13,6 +13,11 @@
 //! fails, or is inconclusive where it says `on_incomplete = "inconclusive"`, and its note
 //! names the case and how it ended.
 //!
+//! A test with a `spread` (a metric holding each case's relative uncertainty of its value)
+//! is judged with error bars: the interval `value·(1 ± u)` must meet the rule as a whole to
+//! pass, fails when none of it does, and is inconclusive when it straddles the target (for
+//! a ratio `u` combines both sides' spreads in quadrature, to first order).
+//!
 //! A claim is **not supported** as soon as one of its tests fails, **supported** when every
 //! test ran and passed, and **inconclusive** otherwise (no test ran, or some passed and others
 //! could not run): partial evidence for a claim is reported as such, never as support.
