@@ -244,6 +244,17 @@ fn setup(case: &Case) -> Result<Setup, InputError> {
 /// −0.234 over 20–60 D/U), so differences below 15 % are not evidence.
 const DECAY_SCATTER: f64 = 0.15;
 
+/// `omega_decay` from `(station x/D, mean peak |ω|)` pairs: the least-squares slope of
+/// `ln ω` against `x/D` over the stations with a positive mean (None with fewer than two).
+fn decay_slope(station_means: impl IntoIterator<Item = (f64, f64)>, level: f64) -> Option<f64> {
+    let (xs, ln_w): (Vec<f64>, Vec<f64>) = station_means
+        .into_iter()
+        .filter(|(_, m)| *m > 0.0)
+        .map(|(s, m)| (s, m.ln()))
+        .unzip();
+    linear_fit(&xs, &ln_w, level).map(|f| f.slope)
+}
+
 /// Batches of the window's vorticity snapshots behind [`decay_batch_half_width`].
 const DECAY_BATCHES: usize = 4;
 
@@ -262,17 +273,11 @@ fn decay_batch_half_width(stations: &[f64], peaks: &[Vec<f64>], level: f64) -> f
     }
     let slopes: Vec<f64> = (0..DECAY_BATCHES)
         .filter_map(|b| {
-            let (xs, ys): (Vec<f64>, Vec<f64>) = stations
-                .iter()
-                .zip(peaks)
-                .map(|(s, w)| {
-                    let batch = &w[b * len..(b + 1) * len];
-                    (*s, batch.iter().sum::<f64>() / len as f64)
-                })
-                .filter(|(_, m)| *m > 0.0)
-                .map(|(s, m)| (s, m.ln()))
-                .unzip();
-            linear_fit(&xs, &ys, level).map(|f| f.slope)
+            let means = stations.iter().zip(peaks).map(|(s, w)| {
+                let batch = &w[b * len..(b + 1) * len];
+                (*s, batch.iter().sum::<f64>() / len as f64)
+            });
+            decay_slope(means, level)
         })
         .collect();
     if slopes.len() < 2 {
@@ -557,13 +562,8 @@ fn run(case: &Case, s: &Setup, progress: &Progress) -> Result<CaseOutput, CaseEr
         out.metric(format!("omega_peak.x{s}"), m);
         station_means.push((*s, m));
     }
-    let (xs, ln_w): (Vec<f64>, Vec<f64>) = station_means
-        .iter()
-        .filter(|(_, m)| *m > 0.0)
-        .map(|(s, m)| (*s, m.ln()))
-        .unzip();
     let decay = if ok {
-        linear_fit(&xs, &ln_w, p.confidence).map_or(f64::NAN, |f| f.slope)
+        decay_slope(station_means, p.confidence).unwrap_or(f64::NAN)
     } else {
         f64::NAN
     };
