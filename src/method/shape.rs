@@ -1,12 +1,12 @@
 //! The shape type the solver is generic over: [`Isotropic`] compiles to plain SPH (one kernel
 //! evaluation per pair, no shape data), [`Ellipsoid`] to eSPH (the pair rule combines two
-//! shaped kernels). With `a = 1` both give bit-identical numbers.
+//! shaped kernels). With `a = 1` both give bit-identical numbers. A pair's transformed
+//! distances ([`PairGeometry`]) are computed once and shared by all the kernels it evaluates.
 
 use crate::kernel::Kernel;
 use crate::math::Vector;
 use crate::smoothing::{
-    Ellipsoid, Isotropic, KernelShape, PairKernel, PairRule, Stretch, shaped_value,
-    shaped_value_gradient,
+    Ellipsoid, Isotropic, KernelShape, PairGeometry, PairKernel, PairRule, Stretch,
 };
 
 /// A kernel shape the solver can hold per particle.
@@ -23,23 +23,39 @@ pub trait SolverShape<const D: usize>:
     /// (the solver refuses shape fields for SPH before this is reached).
     fn imposed(shape: Ellipsoid<D>) -> Self;
 
+    /// What the pair's kernels need of the two shapes ([`PairGeometry`]): computed once per
+    /// pair and shared by every kernel the pair evaluates.
+    fn geometry(rule: PairRule, si: &Self, sj: &Self, r: &Vector<D>) -> PairGeometry<D>;
+
+    /// Density weight and the two pressure gradients for the pair, from its geometry.
+    fn pair_from<K: Kernel<D>>(rule: PairRule, kernel: &K, g: &PairGeometry<D>) -> PairKernel<D>;
+
+    /// The pair's kernel value only (density summation, Laplacian kernels), from its geometry.
+    fn value_from<K: Kernel<D>>(rule: PairRule, kernel: &K, g: &PairGeometry<D>) -> f64;
+
     /// Density weight and the two pressure gradients for the pair.
+    #[inline]
     fn pair<K: Kernel<D>>(
         rule: PairRule,
         kernel: &K,
         si: &Self,
         sj: &Self,
         r: &Vector<D>,
-    ) -> PairKernel<D>;
+    ) -> PairKernel<D> {
+        Self::pair_from(rule, kernel, &Self::geometry(rule, si, sj, r))
+    }
 
     /// The pair's kernel value only (density summation, Laplacian kernels).
+    #[inline]
     fn pair_value<K: Kernel<D>>(
         rule: PairRule,
         kernel: &K,
         si: &Self,
         sj: &Self,
         r: &Vector<D>,
-    ) -> f64;
+    ) -> f64 {
+        Self::value_from(rule, kernel, &Self::geometry(rule, si, sj, r))
+    }
 }
 
 impl<const D: usize> SolverShape<D> for Isotropic {
@@ -55,31 +71,20 @@ impl<const D: usize> SolverShape<D> for Isotropic {
         Isotropic
     }
 
-    #[inline]
-    fn pair<K: Kernel<D>>(
-        _rule: PairRule,
-        kernel: &K,
-        _si: &Self,
-        _sj: &Self,
-        r: &Vector<D>,
-    ) -> PairKernel<D> {
-        let (w, g) = shaped_value_gradient(kernel, &Isotropic, r);
-        PairKernel {
-            w,
-            grad_i: g,
-            grad_j: g,
-        }
+    /// One kernel evaluation whatever the rule: with `H = I` every rule reduces to `own`.
+    #[inline(always)]
+    fn geometry(_rule: PairRule, _si: &Self, _sj: &Self, r: &Vector<D>) -> PairGeometry<D> {
+        PairGeometry::isotropic(r)
     }
 
-    #[inline]
-    fn pair_value<K: Kernel<D>>(
-        _rule: PairRule,
-        kernel: &K,
-        _si: &Self,
-        _sj: &Self,
-        r: &Vector<D>,
-    ) -> f64 {
-        shaped_value(kernel, &Isotropic, r)
+    #[inline(always)]
+    fn pair_from<K: Kernel<D>>(_rule: PairRule, kernel: &K, g: &PairGeometry<D>) -> PairKernel<D> {
+        PairRule::Own.kernel(kernel, g)
+    }
+
+    #[inline(always)]
+    fn value_from<K: Kernel<D>>(_rule: PairRule, kernel: &K, g: &PairGeometry<D>) -> f64 {
+        PairRule::Own.value(kernel, g)
     }
 }
 
@@ -96,29 +101,18 @@ impl<const D: usize> SolverShape<D> for Ellipsoid<D> {
         shape
     }
 
-    #[inline]
-    fn pair<K: Kernel<D>>(
-        rule: PairRule,
-        kernel: &K,
-        si: &Self,
-        sj: &Self,
-        r: &Vector<D>,
-    ) -> PairKernel<D> {
-        rule.evaluate(kernel, si, sj, r)
+    #[inline(always)]
+    fn geometry(rule: PairRule, si: &Self, sj: &Self, r: &Vector<D>) -> PairGeometry<D> {
+        rule.geometry(si, sj, r)
     }
 
-    #[inline]
-    fn pair_value<K: Kernel<D>>(
-        rule: PairRule,
-        kernel: &K,
-        si: &Self,
-        sj: &Self,
-        r: &Vector<D>,
-    ) -> f64 {
-        match rule {
-            PairRule::Own | PairRule::PerTerm => shaped_value(kernel, si, r),
-            PairRule::Average => 0.5 * (shaped_value(kernel, si, r) + shaped_value(kernel, sj, r)),
-            PairRule::PairTensor => rule.evaluate(kernel, si, sj, r).w,
-        }
+    #[inline(always)]
+    fn pair_from<K: Kernel<D>>(rule: PairRule, kernel: &K, g: &PairGeometry<D>) -> PairKernel<D> {
+        rule.kernel(kernel, g)
+    }
+
+    #[inline(always)]
+    fn value_from<K: Kernel<D>>(rule: PairRule, kernel: &K, g: &PairGeometry<D>) -> f64 {
+        rule.value(kernel, g)
     }
 }

@@ -1546,7 +1546,9 @@ impl<const D: usize, S: SolverShape<D>, KD: Kernel<D>, KP: Kernel<D>>
                 None => coef_j,
             };
             let wall = j >= self.nf;
-            let pk = S::pair(self.rule, self.k_pressure, si, sj, r);
+            // The pair's transformed distances, shared by every kernel below.
+            let geom = S::geometry(self.rule, si, sj, r);
+            let pk = S::pair_from(self.rule, self.k_pressure, &geom);
             if standard {
                 // Müller: coef = p, times ½ m_j/ρ_j (÷ρ_i below); Monaghan: coef = p/ρ², times m_j.
                 let weight = match self.form {
@@ -1577,7 +1579,7 @@ impl<const D: usize, S: SolverShape<D>, KD: Kernel<D>, KP: Kernel<D>>
             if optional {
                 let g = (pk.grad_i + pk.grad_j) * 0.5;
                 if let Some(tv) = &self.transport {
-                    let ghalf = tv.half_gradient(self.rule, si, sj, r);
+                    let ghalf = tv.half_gradient::<S>(self.rule, &geom);
                     tv.add_pair(
                         &mut sums,
                         &me,
@@ -1591,7 +1593,7 @@ impl<const D: usize, S: SolverShape<D>, KD: Kernel<D>, KP: Kernel<D>>
                     let stress_j = t.stress(self.p[j], rho_j);
                     // A pair-symmetric kernel value (per_term's `w` is `i`'s own kernel).
                     let w = if self.rule == PairRule::PerTerm {
-                        S::pair_value(PairRule::Average, self.k_pressure, si, sj, r)
+                        S::value_from(PairRule::Average, self.k_pressure, &geom)
                     } else {
                         pk.w
                     };
@@ -1607,7 +1609,7 @@ impl<const D: usize, S: SolverShape<D>, KD: Kernel<D>, KP: Kernel<D>>
                 self.v[j]
             };
             if !PLAIN && self.continuity {
-                let gd = S::pair(self.rule, self.k_density, si, sj, r);
+                let gd = S::pair_from(self.rule, self.k_density, &geom);
                 drho += m_j * (v_i - v_j).dot(&((gd.grad_i + gd.grad_j) * 0.5));
             }
             if wall && !self.no_slip {
@@ -1617,7 +1619,7 @@ impl<const D: usize, S: SolverShape<D>, KD: Kernel<D>, KP: Kernel<D>>
                 Viscosity::None => {}
                 Viscosity::Muller2003 { nu } => {
                     let l = if self.metric {
-                        S::pair_value(self.visc_rule, self.k_visc, si, sj, r)
+                        S::value_from(self.visc_rule, self.k_visc, &geom)
                     } else {
                         self.k_visc.value(r.norm())
                     };

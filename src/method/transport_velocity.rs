@@ -238,19 +238,17 @@ impl<const D: usize> TransportRun<D> {
         }
     }
 
-    /// Zhang's half-support kernel gradient at `r` for shape pair `(si, sj)` under `rule`
+    /// Zhang's half-support kernel gradient for the pair's geometry under `rule`
     /// (zero for Adami, which does not use it).
     #[inline]
     pub fn half_gradient<S: crate::method::SolverShape<D>>(
         &self,
         rule: crate::smoothing::PairRule,
-        si: &S,
-        sj: &S,
-        r: &Vector<D>,
+        geometry: &crate::smoothing::PairGeometry<D>,
     ) -> Vector<D> {
         match &self.half {
             Some(k) => {
-                let pk = S::pair(rule, k, si, sj, r);
+                let pk = S::pair_from(rule, k, geometry);
                 (pk.grad_i + pk.grad_j) * 0.5
             }
             None => Vector::<D>::zeros(),

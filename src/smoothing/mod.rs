@@ -23,7 +23,7 @@ mod pair_rule;
 pub mod stretch;
 
 pub use ellipsoid::Ellipsoid;
-pub use pair_rule::{PairKernel, PairRule};
+pub use pair_rule::{PairGeometry, PairKernel, PairRule};
 pub use stretch::Stretch;
 
 use crate::kernel::Kernel;

@@ -127,3 +127,77 @@ fn rules_agree_when_shapes_are_isotropic() {
         assert_eq!(pk.grad_j, k.gradient(&r), "{}", rule.name());
     }
 }
+
+/// The definitions of the module doc from the explicit transforms `H_i`, `H_j`: `W_i(r) =
+/// w(|H_i r|)`, `∇W_i(r) = (w′(q)/q) H_i² r`, and for `pair_tensor` `det H̄ w(|H̄ r|)`.
+fn by_definition<K: Kernel<2>>(
+    rule: PairRule,
+    k: &K,
+    si: &Ellipsoid<2>,
+    sj: &Ellipsoid<2>,
+    r: &Vector<2>,
+) -> (f64, Vector<2>, Vector<2>) {
+    use esph::smoothing::KernelShape;
+    let own = |s: &Ellipsoid<2>| {
+        let h = s.h_matrix();
+        let q = (h * r).norm();
+        (k.value(q), h * h * r * k.derivative_over_r(q))
+    };
+    let ((wi, gi), (wj, gj)) = (own(si), own(sj));
+    match rule {
+        PairRule::Own => (wi, gi, gi),
+        PairRule::Average => (0.5 * (wi + wj), (gi + gj) * 0.5, (gi + gj) * 0.5),
+        PairRule::PerTerm => (wi, gi, gj),
+        PairRule::PairTensor => {
+            let h = (si.h_matrix() + sj.h_matrix()) * 0.5;
+            let q = (h * r).norm();
+            let g = h * h * r * (h.determinant() * k.derivative_over_r(q));
+            (h.determinant() * k.value(q), g, g)
+        }
+    }
+}
+
+/// One pair geometry, computed once, serves kernels of different supports (the solver
+/// shares it between the pressure gradient, the viscosity Laplacian and continuity): each
+/// kernel's weights match the definitions, and `per_term`'s geometry also serves `average`.
+#[test]
+fn one_pair_geometry_serves_every_kernel_of_the_pair() {
+    let c = cloud::<2>(40, 99);
+    let kernels = [
+        KernelKind::WendlandC2.build::<2>(0.5).unwrap(),
+        KernelKind::ViscosityLaplacian.build::<2>(0.25).unwrap(),
+    ];
+    let close = |a: f64, b: f64, scale: f64| (a - b).abs() <= 1e-12 * scale;
+    let mut inside = 0;
+    for i in 0..c.x.len() {
+        for j in 0..c.x.len() {
+            let r = c.x[i] - c.x[j];
+            for rule in PairRule::ALL {
+                let geometry = rule.geometry(&c.shape[i], &c.shape[j], &r);
+                let mut uses = vec![rule];
+                if rule == PairRule::PerTerm {
+                    uses.push(PairRule::Average);
+                }
+                for &use_as in &uses {
+                    assert!(geometry.serves(use_as));
+                    for k in &kernels {
+                        let (w, gi, gj) = by_definition(use_as, k, &c.shape[i], &c.shape[j], &r);
+                        let pk = use_as.kernel(k, &geometry);
+                        let scale_w = k.value(0.0).abs();
+                        let scale_g = 1.0 + gi.norm() + gj.norm();
+                        inside += (w != 0.0) as usize;
+                        assert!(close(pk.w, w, scale_w), "{rule:?} as {use_as:?}: w");
+                        assert!(close(use_as.value(k, &geometry), w, scale_w));
+                        for d in 0..2 {
+                            assert!(close(pk.grad_i[d], gi[d], scale_g), "{use_as:?}: g_i");
+                            assert!(close(pk.grad_j[d], gj[d], scale_g), "{use_as:?}: g_j");
+                        }
+                    }
+                }
+            }
+        }
+    }
+    assert!(inside > 1000, "too few pairs inside a support ({inside})");
+    let g = PairRule::Average.geometry(&c.shape[0], &c.shape[1], &(c.x[0] - c.x[1]));
+    assert!(!g.serves(PairRule::PairTensor) && !g.serves(PairRule::PerTerm));
+}
