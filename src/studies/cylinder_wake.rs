@@ -16,9 +16,11 @@
 //! compressibility: the sound crosses a support radius in
 //! `h/c₀ ≪ sample_dt`) as `Cd = 2F_x/(ρ₀U²D)`, `Cl = 2F_y/(ρ₀U²D)` (series `forces`); over
 //! the window `t ≥ t_settle`: `st` (dominant frequency of `Cl`, Hann window and log-parabola
-//! peak fit, [`signal::dominant_frequency`](crate::study::signal::dominant_frequency)) with
+//! peak fit, [`signal::dominant_frequency`](crate::study::signal::dominant_frequency); NaN
+//! when the strongest power in `st_band` lies on its edge, which is no peak) with
 //! `st_prominence`; `cd_mean`; the shedding-mode amplitudes `cl_amp` (least-squares
-//! sinusoid at `st`) and `cd_amp` (at `2·st`), which leave out the broadband noise that
+//! sinusoid at the strongest in-band frequency, `st` when there is a peak) and `cd_amp` (at
+//! twice it), which leave out the broadband noise that
 //! `cl_rms_amp` (√2 × rms, the convention of Qu et al. 2013 for clean signals) includes;
 //! `st_periods`, `st_crossings`, `st_ci_half` (the Strouhal numbers `1/P` of the individual
 //! shedding periods between upward zero crossings of `Cl` low-passed over a quarter period,
@@ -505,24 +507,29 @@ fn run(case: &Case, s: &Setup, progress: &Progress) -> Result<CaseOutput, CaseEr
     let nan_unless = |ok: bool, v: f64| if ok { v } else { f64::NAN };
     let ok = completed && cd.len() >= 16;
     let peak = dominant_frequency(&cl, p.sample_dt, p.st_band[0], p.st_band[1]);
-    let st = peak.map_or(f64::NAN, |q| q.frequency);
+    // St only from a peak inside `st_band`; the mode amplitudes are taken at the strongest
+    // in-band frequency either way (a steady wake's is its residual oscillation).
+    let strongest = peak.map_or(f64::NAN, |q| q.frequency);
+    let st = peak
+        .filter(|q| q.interior)
+        .map_or(f64::NAN, |q| q.frequency);
     out.metric("st", nan_unless(ok, st));
     out.metric(
         "st_prominence",
         nan_unless(ok, peak.map_or(f64::NAN, |q| q.prominence)),
     );
     // Shedding amplitudes: the lift mode at St, the drag mode at 2 St.
-    let cl_amp = sinusoid_amplitude(&cl, p.sample_dt, st);
+    let cl_amp = sinusoid_amplitude(&cl, p.sample_dt, strongest);
     out.metric("cd_mean", nan_unless(ok, mean(&cd)));
     out.metric(
         "cd_amp",
-        nan_unless(ok, sinusoid_amplitude(&cd, p.sample_dt, 2.0 * st)),
+        nan_unless(ok, sinusoid_amplitude(&cd, p.sample_dt, 2.0 * strongest)),
     );
     out.metric("cl_mean", nan_unless(ok, mean(&cl)));
     out.metric("cl_amp", nan_unless(ok, cl_amp));
     out.metric("cl_rms_amp", nan_unless(ok, amp(&cl)));
     let t0 = window.first().map_or(0.0, |s| s.0);
-    let growth = lift_growth(&cl, t0, p.sample_dt, st, p.confidence).filter(|_| ok);
+    let growth = lift_growth(&cl, t0, p.sample_dt, strongest, p.confidence).filter(|_| ok);
     for (suffix, v) in [
         ("", growth.map_or(f64::NAN, |f| f.slope)),
         ("_lo", growth.map_or(f64::NAN, |f| f.slope_lo)),
@@ -532,7 +539,7 @@ fn run(case: &Case, s: &Setup, progress: &Progress) -> Result<CaseOutput, CaseEr
     }
     // Crossings of Cl low-passed over a quarter period (keeps sinc(¼) = 90 % of the mode),
     // with a hysteresis of half the smoothed mode's amplitude.
-    let smooth = moving_average(&cl, quarter_period_samples(st, p.sample_dt));
+    let smooth = moving_average(&cl, quarter_period_samples(strongest, p.sample_dt));
     let periods = crossing_periods(&smooth, t0, p.sample_dt, 0.45 * cl_amp);
     let st_each: Vec<f64> = periods.iter().map(|t| 1.0 / t).collect();
     let (st_mean, st_half) = mean_interval(&st_each, p.confidence);

@@ -29,6 +29,9 @@ use nalgebra::{Matrix3, Vector3};
 pub struct Peak {
     /// Frequency (cycles per unit time).
     pub frequency: f64,
+    /// Whether the largest power lies inside the band (a spectral peak) rather than on
+    /// one of its edges.
+    pub interior: bool,
     /// Power at the peak over the mean power in the scanned band (a prominence measure).
     pub prominence: f64,
 }
@@ -48,7 +51,9 @@ fn power(y: &[f64], dt: f64, f: f64) -> f64 {
 
 /// The frequency of largest power in `[f_lo, f_hi]` of `y` sampled every `dt`, scanned at a
 /// spacing of `1/(8 n dt)` and refined by a log-parabola; `None` for fewer than 8 samples or
-/// an empty band.
+/// an empty band. A largest power on the band's edge is returned unrefined with
+/// [`Peak::interior`] false: the power still rises out of the band, so there is no peak
+/// inside it, and the edge is no frequency of the signal.
 pub fn dominant_frequency(y: &[f64], dt: f64, f_lo: f64, f_hi: f64) -> Option<Peak> {
     let n = y.len();
     if n < 8 || !(f_hi > f_lo && f_lo >= 0.0 && dt > 0.0) {
@@ -68,9 +73,10 @@ pub fn dominant_frequency(y: &[f64], dt: f64, f_lo: f64, f_hi: f64) -> Option<Pe
         .iter()
         .enumerate()
         .max_by(|a, b| a.1.total_cmp(b.1))?;
+    let interior = k > 0 && k + 1 < m;
     let mean_power = spectrum.iter().sum::<f64>() / m as f64;
     let mut f = f_lo + k as f64 * df;
-    if k > 0 && k + 1 < m && peak > 0.0 {
+    if interior && peak > 0.0 {
         let (a, b, c) = (
             spectrum[k - 1].max(f64::MIN_POSITIVE).ln(),
             peak.ln(),
@@ -83,6 +89,7 @@ pub fn dominant_frequency(y: &[f64], dt: f64, f_lo: f64, f_hi: f64) -> Option<Pe
     }
     Some(Peak {
         frequency: f,
+        interior,
         prominence: if mean_power > 0.0 {
             peak / mean_power
         } else {
@@ -191,10 +198,27 @@ mod tests {
         let (f, dt, n) = (0.1643, 0.1, 300);
         let y = sine(f, n, dt, 0.5);
         let p = dominant_frequency(&y, dt, 0.05, 0.5).unwrap();
+        assert!(p.interior);
         let bin = 1.0 / (n as f64 * dt);
         assert!((p.frequency - f).abs() < 0.05 * bin, "{p:?} bin {bin}");
         assert!(p.prominence > 5.0, "{p:?}");
         assert!(dominant_frequency(&y[..5], dt, 0.05, 0.5).is_none());
+    }
+
+    /// A mode outside the band leaves its largest in-band power on an edge: no peak (the
+    /// cylinder's barely shedding wakes reported `St = st_band[0]` before this flag).
+    #[test]
+    fn a_maximum_on_the_band_edge_is_no_peak() {
+        let (dt, n) = (0.1, 300);
+        let below = dominant_frequency(&sine(0.02, n, dt, 0.0), dt, 0.05, 0.5).unwrap();
+        assert!(!below.interior && below.frequency == 0.05, "{below:?}");
+        let y = sine(0.52, n, dt, 0.0);
+        let above = dominant_frequency(&y, dt, 0.05, 0.5).unwrap();
+        assert!(
+            !above.interior && (above.frequency - 0.5).abs() < 1e-3,
+            "{above:?}"
+        );
+        assert!(dominant_frequency(&y, dt, 0.05, 1.0).unwrap().interior);
     }
 
     #[test]
