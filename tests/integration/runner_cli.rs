@@ -253,3 +253,28 @@ fn set_overrides_change_the_run() {
     );
     std::fs::remove_dir_all(&out).unwrap();
 }
+
+/// Output into a closed pipe (`esph list | head -0`) ends the binary quietly, by `SIGPIPE`,
+/// instead of a `println!` panic ("failed printing to stdout: Broken pipe", exit 101). The
+/// pipe's read end is closed before the binary starts, so every write meets it closed.
+#[cfg(unix)]
+#[test]
+fn a_closed_stdout_ends_the_binary_quietly() {
+    use std::os::unix::process::ExitStatusExt;
+    let (reader, writer) = std::io::pipe().unwrap();
+    drop(reader);
+    let o = Command::new(env!("CARGO_BIN_EXE_esph"))
+        .current_dir(root())
+        .arg("list")
+        .stdout(writer)
+        .output()
+        .expect("binary runs");
+    assert_eq!(
+        o.status.signal(),
+        Some(libc::SIGPIPE),
+        "{:?}: {}",
+        o.status,
+        stderr(&o)
+    );
+    assert!(!stderr(&o).contains("panicked"), "{}", stderr(&o));
+}

@@ -378,7 +378,19 @@ fn each_bad_value_is_reported_under_its_own_key() {
         ("dx=1e-9", "--max-memory", "5.00e17 particles"),
         ("width=1e12", "parameters.width", "(0, 1000]"),
     ] {
-        let o = esph(&root(), &["run", "hydrostatic", "--set", set, "--dry-run"]);
+        // A stated budget, so that `dx=1e-4` (136 GiB) is refused on any machine.
+        let o = esph(
+            &root(),
+            &[
+                "run",
+                "hydrostatic",
+                "--set",
+                set,
+                "--max-memory",
+                "8G",
+                "--dry-run",
+            ],
+        );
         assert_eq!(o.status.code(), Some(2), "--set {set}: {}", stderr(&o));
         let e = stderr(&o);
         assert!(
