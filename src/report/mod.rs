@@ -214,10 +214,14 @@ pub fn write_study(dir: &Path, r: &StudyReport<'_>) -> Result<(), String> {
         dir,
         prefix: &prefix,
     };
-    let tone = if r.checks.iter().all(|c| c.pass) {
+    // A study with a failed check is red; one whose checks pass except inconclusive ones
+    // is open, as in the index's contents table.
+    let tone = if r.checks.iter().any(|c| c.failed()) {
+        document::Tone::Fail
+    } else if r.checks.iter().all(|c| c.pass) {
         document::Tone::Pass
     } else {
-        document::Tone::Fail
+        document::Tone::Open
     };
     let section = html::section(&format!("study-{}", r.spec.id), &doc, &links, &files, tone);
     std::fs::write(dir.join(index::SECTION_FILE), section)

@@ -538,11 +538,11 @@ fn summarise(input: &SummaryInput<'_>) -> Result<Summary, CaseError> {
             unstable.extend(
                 sel.iter()
                     .filter(|r| r.out.status != CaseStatus::Completed)
-                    .map(|r| (1.0 / r.p.n as f64, 1.0)),
+                    .map(|r| format!("{} L/Δx = {}", r.key, r.p.n)),
             );
         }
         if !unstable.is_empty() {
-            fig.push(Curve::points("unstable (drawn at 1)", unstable));
+            fig.push(Curve::not_plotted("unstable", &unstable));
         }
         let dxs: Vec<f64> = rows.iter().map(|r| 1.0 / r.p.n as f64).collect();
         let (lo, hi) = dxs
@@ -569,13 +569,13 @@ fn summarise(input: &SummaryInput<'_>) -> Result<Summary, CaseError> {
                 .collect(),
         ));
     }
-    let unstable: Vec<(f64, f64)> = rows
+    let unstable: Vec<String> = rows
         .iter()
         .filter(|r| r.out.status != CaseStatus::Completed)
-        .map(|r| (get(r.out, "wall_s"), 1.0))
+        .map(|r| format!("{} L/Δx = {}", r.key, r.p.n))
         .collect();
     if !unstable.is_empty() {
-        fig.push(Curve::points("unstable (drawn at 1)", unstable));
+        fig.push(Curve::not_plotted("unstable", &unstable));
     }
     s.figures.push(fig);
     Ok(s)

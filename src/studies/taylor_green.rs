@@ -679,6 +679,8 @@ fn summarise(input: &SummaryInput<'_>) -> Result<Summary, CaseError> {
                             && r.p.nx == nx
                             && r.p.re == re
                             && r.p.jitter == jitter
+                            // An unstable run's mean a covers its start only.
+                            && r.out.status == CaseStatus::Completed
                     })
                     .map(|r| {
                         (
@@ -704,13 +706,13 @@ fn summarise(input: &SummaryInput<'_>) -> Result<Summary, CaseError> {
                 }
             }
         }
-        let unstable: Vec<(f64, f64)> = rows
+        let unstable: Vec<String> = rows
             .iter()
             .filter(|r| r.p.nx == nx && r.out.status != CaseStatus::Completed)
-            .map(|r| (get(r.out, "a_mean"), 0.0))
+            .map(|r| r.key.clone())
             .collect();
         if !unstable.is_empty() {
-            fig.push(Curve::points("unstable (drawn at 0)", unstable));
+            fig.push(Curve::not_plotted("unstable", &unstable));
         }
         for r in rows
             .iter()
@@ -738,13 +740,13 @@ fn summarise(input: &SummaryInput<'_>) -> Result<Summary, CaseError> {
                 .collect(),
         ));
     }
-    let unstable: Vec<(f64, f64)> = rows
+    let unstable: Vec<String> = rows
         .iter()
         .filter(|r| r.out.status != CaseStatus::Completed)
-        .map(|r| (get(r.out, "wall_s"), 10.0))
+        .map(|r| format!("{} nx = {}", r.key, r.p.nx))
         .collect();
     if !unstable.is_empty() {
-        fig.push(Curve::points("unstable (drawn at 10)", unstable));
+        fig.push(Curve::not_plotted("unstable", &unstable));
     }
     s.figures.push(fig);
     Ok(s)

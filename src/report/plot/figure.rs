@@ -7,7 +7,8 @@
 //! lines and point sets are marked. References are grey, each with its own dash
 //! ([`Dash::for_reference`]); a one-point reference is a ring, and highlighted points (the
 //! Pareto front) are rings around the data they select. A curve with nothing to draw on the
-//! figure's axes keeps its legend entry, which says so.
+//! figure's axes keeps its legend entry, which says so, and so does a curve whose drawn points are
+//! exactly those of an earlier one (it hides that one completely).
 //!
 //! Entry points: [`Figure`], [`Figure::chart`], [`Figure::render_svg`], [`Figure::render_png`].
 
@@ -84,6 +85,21 @@ impl Figure {
             .copied()
             .filter(|p| chart.x.usable(p.0) && chart.y.usable(p.1))
             .collect()
+    }
+
+    /// The label of the first earlier data curve with exactly the same drawn points as `c`
+    /// (a later curve hides it completely, so the legend says so).
+    fn identical_to(&self, c: &Curve, chart: &Chart) -> Option<&str> {
+        let data = |d: &Curve| !matches!(d.style, Style::Reference | Style::Highlight);
+        if !data(c) {
+            return None;
+        }
+        let mine = self.usable(c, chart);
+        self.curves
+            .iter()
+            .take_while(|d| !std::ptr::eq(*d, c))
+            .find(|d| data(d) && !d.label.is_empty() && self.usable(d, chart) == mine)
+            .map(|d| d.label.as_str())
     }
 
     /// The look of every curve, in order.
@@ -193,25 +209,40 @@ impl Plot for Figure {
                 continue;
             }
             let n = self.usable(c, &chart).len();
-            chart.legend.push(if n == 0 {
-                LegendEntry {
-                    label: format!(
-                        "{} (not plotted: no {} values)",
-                        c.label,
-                        if self.x.scale == super::Scale::Log || self.y.scale == super::Scale::Log {
-                            "positive finite"
-                        } else {
-                            "finite"
-                        }
-                    ),
-                    sample: None,
-                }
-            } else {
-                LegendEntry {
-                    label: c.label.clone(),
-                    sample: Some(Self::sample(look)),
-                }
-            });
+            chart
+                .legend
+                .push(if n == 0 && c.label.contains("not plotted") {
+                    // [`Curve::not_plotted`]: the label already says why.
+                    LegendEntry {
+                        label: c.label.clone(),
+                        sample: None,
+                    }
+                } else if n == 0 {
+                    LegendEntry {
+                        label: format!(
+                            "{} (not plotted: no {} values)",
+                            c.label,
+                            if self.x.scale == super::Scale::Log
+                                || self.y.scale == super::Scale::Log
+                            {
+                                "positive finite"
+                            } else {
+                                "finite"
+                            }
+                        ),
+                        sample: None,
+                    }
+                } else {
+                    LegendEntry {
+                        label: match self.identical_to(c, &chart) {
+                            Some(first) => {
+                                format!("{} (identical to {first}, drawn over it)", c.label)
+                            }
+                            None => c.label.clone(),
+                        },
+                        sample: Some(Self::sample(look)),
+                    }
+                });
         }
         let mut occupied = Vec::new();
         for c in &self.curves {
@@ -327,6 +358,35 @@ mod tests {
             panic!("line samples expected: {:?}", chart.legend);
         };
         assert!(c0 != c1 && d0 != d1 && m0 != m1);
+    }
+
+    /// A curve that exactly covers an earlier one says so in the legend; a near-copy does not.
+    #[test]
+    fn an_identical_curve_names_the_one_it_hides() {
+        let mut f = Figure::new(
+            "p",
+            "profile",
+            Axis::linear("y", "m"),
+            Axis::linear("p", "Pa"),
+        );
+        let pts = vec![(0.0, 1.0), (1.0, 2.0), (2.0, 2.5)];
+        f.push(Curve::points("sph", pts.clone()));
+        f.push(Curve::points("esph gain 1", pts.clone()));
+        f.push(Curve::points(
+            "esph gain 100",
+            vec![(0.0, 1.0), (1.0, 2.0), (2.0, 2.6)],
+        ));
+        f.push(Curve::reference("exact", pts));
+        let labels: Vec<String> = f.chart().legend.into_iter().map(|e| e.label).collect();
+        assert_eq!(
+            labels,
+            [
+                "sph",
+                "esph gain 1 (identical to sph, drawn over it)",
+                "esph gain 100",
+                "exact"
+            ]
+        );
     }
 
     #[test]

@@ -162,6 +162,18 @@ impl Curve {
         }
     }
 
+    /// A legend entry only, for cases with nothing to draw (runs that went unstable have no
+    /// error to plot): "`why`, not plotted: a, b, c (+ n more)". Drawing such cases at a
+    /// made-up value would show numbers that were never measured.
+    pub fn not_plotted(why: &str, cases: &[String]) -> Self {
+        const SHOWN: usize = 3;
+        let mut list = cases[..cases.len().min(SHOWN)].join(", ");
+        if cases.len() > SHOWN {
+            list.push_str(&format!(" (+ {} more)", cases.len() - SHOWN));
+        }
+        Self::points(format!("{why}, not plotted: {list}"), Vec::new())
+    }
+
     /// A log-log slope guide `y = y0·(x/x0)^slope` from `x0` to `x1`.
     pub fn slope_guide(slope: f64, x0: f64, x1: f64, y0: f64) -> Self {
         Self::reference(
