@@ -599,7 +599,10 @@ fn run(case: &Case, s: &Setup, progress: &Progress) -> Result<CaseOutput, CaseEr
     out.metric("n_wall", parts.n_wall() as f64);
     out.series.push(series);
     if let Some((t, g)) = last_grid {
-        let title = format!("{label} · ω D/U at t = {t:.1} D/U");
+        let title = format!(
+            "{} · Re {} · D/Δx = {} · W = {} D · ω D/U at t = {t:.1} D/U",
+            s.method.id, p.re, p.n, p.width
+        );
         let name = format!("vorticity_{}", slug(label));
         out.pictures
             .push(field_picture(&g, centre, p, name, &title));

@@ -309,15 +309,15 @@ fn fluid_positions(parts: &Particles<2>) -> Vec<Vector<2>> {
     parts.x[..parts.n_fluid()].to_vec()
 }
 
-/// A snapshot coloured by speed / sqrt(2gH) (SPH) or by the stretch `a` (eSPH).
+/// A snapshot coloured by speed / sqrt(2gH) (SPH) or by the stretch `a` on `[1, a_max]` (eSPH).
 fn snapshot(parts: &Particles<2>, d: &Decoded, label: &str, front_t: f64) -> FieldPicture {
     let s = &d.setup;
     let nf = parts.n_fluid();
     let walls = wall_positions(parts);
-    let (values, range, what): (Vec<f64>, (f64, f64), &str) = if d.method.esph().is_some() {
-        let a = parts.a[..nf].to_vec();
-        let top = a.iter().fold(1.05_f64, |m, &x| m.max(x));
-        (a, (1.0, top), "a")
+    let (values, range, what): (Vec<f64>, (f64, f64), &str) = if let Some(e) = d.method.esph() {
+        // One scale for every frame and run of a method: from 1 to its cap a_max (a run at
+        // a ≈ 1 then looks uniform, which is what it is).
+        (parts.a[..nf].to_vec(), (1.0, e.a_max.max(1.05)), "a")
     } else {
         let v_ref = (2.0 * s.g * s.column.height).sqrt();
         (
@@ -406,7 +406,7 @@ impl Study for DamBreak {
             .iter()
             .map(|d| d.p.t_end_front_scale)
             .fold(0.0, f64::max);
-        zfig.push(Curve::points(
+        zfig.push(Curve::reference_points(
             "Martin & Moyce 1952, Fig. 3 (digitised, both sizes)",
             digitised
                 .iter()

@@ -537,9 +537,15 @@ impl Study for SurfaceStudy {
             let (x, phi) = field::<2>(&p, &shape);
             let lines = contours(&smooth(&phi, p.beta, optimum), p.iso_level);
             let exact = exact_outline(&shape, p.dx / 4.0);
+            let kernel = if p.kernel_shape.to_string().contains("yu_turk") {
+                format!("{} (λ = {})", p.kernel_shape, p.yu_turk.lambda)
+            } else {
+                p.kernel_shape.to_string()
+            };
             let title = format!(
-                "{} · {} · {optimum} MCF iterations",
-                p.shape, p.kernel_shape
+                "{} · {kernel} · {optimum} MCF iteration{}",
+                p.shape,
+                if optimum == 1 { "" } else { "s" }
             );
             let slug = crate::harness::slug(&case.label);
             let picture =

@@ -5,10 +5,11 @@
 //! overlap stay apart in print and for colour-blind readers. A line with more than
 //! [`SPARSE`] points is drawn without markers (a 2 000-sample history stays a line); sparse
 //! lines and point sets are marked. References are grey, each with its own dash
-//! ([`Dash::for_reference`]); a one-point reference is a ring, and highlighted points (the
-//! Pareto front) are rings around the data they select. A curve with nothing to draw on the
-//! figure's axes keeps its legend entry, which says so, and so does a curve whose drawn points are
-//! exactly those of an earlier one (it hides that one completely).
+//! ([`Dash::for_reference`]); a one-point reference and scattered reference data are grey
+//! rings, and highlighted points (the Pareto front) are rings around the data they select. A
+//! curve with nothing to draw on the figure's axes keeps its legend entry, which says so, and
+//! so does a curve whose drawn points are exactly those of an earlier one (it hides that one
+//! completely).
 //!
 //! Entry points: [`Figure`], [`Figure::chart`], [`Figure::render_svg`], [`Figure::render_png`].
 
@@ -90,7 +91,12 @@ impl Figure {
     /// The label of the first earlier data curve with exactly the same drawn points as `c`
     /// (a later curve hides it completely, so the legend says so).
     fn identical_to(&self, c: &Curve, chart: &Chart) -> Option<&str> {
-        let data = |d: &Curve| !matches!(d.style, Style::Reference | Style::Highlight);
+        let data = |d: &Curve| {
+            !matches!(
+                d.style,
+                Style::Reference | Style::Highlight | Style::ReferencePoints
+            )
+        };
         if !data(c) {
             return None;
         }
@@ -120,6 +126,14 @@ impl Figure {
                         line: n >= 2,
                         marker: (n == 1).then_some(Marker::Ring),
                         radius: 3.5,
+                    },
+                    Style::ReferencePoints => Look {
+                        colour: REFERENCE_GREY,
+                        width: 1.5,
+                        dash: Dash::Solid,
+                        line: false,
+                        marker: Some(Marker::Ring),
+                        radius: 3.0,
                     },
                     Style::Highlight => Look {
                         colour: REFERENCE_GREY,

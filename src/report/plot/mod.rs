@@ -109,6 +109,9 @@ pub enum Style {
     Reference,
     /// Grey rings around points that other curves draw (e.g. the Pareto front), no line.
     Highlight,
+    /// Grey small rings, no line: scattered reference data (digitised measurements), styled
+    /// as a reference so that it takes no method's colour.
+    ReferencePoints,
 }
 
 /// The largest number of points a line curve has and still gets markers on its samples.
@@ -150,6 +153,15 @@ impl Curve {
             label: label.into(),
             points,
             style: Style::Reference,
+        }
+    }
+
+    /// Scattered reference data (digitised points without an order): grey rings.
+    pub fn reference_points(label: impl Into<String>, points: Vec<(f64, f64)>) -> Self {
+        Self {
+            label: label.into(),
+            points,
+            style: Style::ReferencePoints,
         }
     }
 
