@@ -218,12 +218,30 @@ pub fn inline(s: &str, links: &Links<'_>) -> String {
     out
 }
 
-fn tone_class(t: Tone) -> &'static str {
-    match t {
-        Tone::Plain => "",
-        Tone::Pass => " class=\"pass\"",
-        Tone::Fail => " class=\"fail\"",
-        Tone::Open => " class=\"open\"",
+/// Cells with more text than these are `long` and `longer`: the page's style gives them a
+/// minimum width, so a table of justifications scrolls sideways instead of wrapping every
+/// row into a narrow, very tall column.
+const LONG_CELL: [usize; 2] = [120, 360];
+
+/// The cell's `class` attribute: its tone, and `long` or `longer` for a long text.
+fn cell_class(t: Tone, text: &str) -> String {
+    let tone = match t {
+        Tone::Plain => None,
+        Tone::Pass => Some("pass"),
+        Tone::Fail => Some("fail"),
+        Tone::Open => Some("open"),
+    };
+    let n = text.chars().count();
+    let long = if n > LONG_CELL[1] {
+        Some("longer")
+    } else {
+        (n > LONG_CELL[0]).then_some("long")
+    };
+    let classes: Vec<&str> = tone.into_iter().chain(long).collect();
+    if classes.is_empty() {
+        String::new()
+    } else {
+        format!(" class=\"{}\"", classes.join(" "))
     }
 }
 
@@ -239,7 +257,7 @@ fn table(out: &mut String, t: &Table, links: &Links<'_>) {
             let _ = write!(
                 out,
                 "<td{}>{}</td>",
-                tone_class(c.tone),
+                cell_class(c.tone, &c.text),
                 inline(&c.text, links)
             );
         }

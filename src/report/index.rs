@@ -45,6 +45,8 @@ div.table { overflow-x: auto; margin: .4rem 0 .8rem; max-width: 100%; }
 table { border-collapse: collapse; font-size: .9rem; }
 th, td { border: 1px solid var(--rule); padding: .25rem .5rem; text-align: left; vertical-align: top; overflow-wrap: break-word; max-width: 38rem; }
 th { background: #f0f0f3; white-space: nowrap; }
+td.long { min-width: 24rem; }
+td.longer { min-width: 36rem; }
 td.pass { color: var(--pass); font-weight: 600; }
 td.fail { color: var(--fail); font-weight: 700; background: #fdecea; }
 td.open { color: var(--open); font-style: italic; }
