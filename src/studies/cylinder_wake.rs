@@ -873,13 +873,22 @@ fn summarise(input: &SummaryInput<'_>) -> Result<Summary, CaseError> {
     let mut keys: Vec<&str> = rows.iter().map(|r| r.key.as_str()).collect();
     keys.sort_unstable();
     keys.dedup();
+    let mut no_peak = Vec::new();
     for key in &keys {
-        let pts: Vec<(f64, f64)> = rows
+        let sel: Vec<&Row<'_>> = rows
             .iter()
             .filter(|r| r.key == *key && r.p.re == 100.0 && r.group != "blockage")
+            .collect();
+        let pts: Vec<(f64, f64)> = sel
+            .iter()
             .map(|r| (r.p.n as f64, get(r.out, "st")))
             .filter(|p| p.1.is_finite())
             .collect();
+        no_peak.extend(
+            sel.iter()
+                .filter(|r| !get(r.out, "st").is_finite())
+                .map(|r| format!("{key} D/Δx = {}", r.p.n)),
+        );
         if !pts.is_empty() {
             st_fig.push(Curve::points(*key, pts));
         }
@@ -892,6 +901,12 @@ fn summarise(input: &SummaryInput<'_>) -> Result<Summary, CaseError> {
         if !cost.is_empty() {
             cost_fig.push(Curve::points(*key, cost));
         }
+    }
+    if !no_peak.is_empty() {
+        st_fig.push(Curve::not_plotted(
+            "no shedding peak inside st_band (or the run did not complete)",
+            &no_peak,
+        ));
     }
     let n_show = rows
         .iter()
