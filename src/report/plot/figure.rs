@@ -94,7 +94,7 @@ impl Figure {
         let data = |d: &Curve| {
             !matches!(
                 d.style,
-                Style::Reference | Style::Highlight | Style::ReferencePoints
+                Style::Reference | Style::Highlight | Style::ReferencePoints | Style::NotPlotted
             )
         };
         if !data(c) {
@@ -223,40 +223,36 @@ impl Plot for Figure {
                 continue;
             }
             let n = self.usable(c, &chart).len();
-            chart
-                .legend
-                .push(if n == 0 && c.label.contains("not plotted") {
-                    // [`Curve::not_plotted`]: the label already says why.
-                    LegendEntry {
-                        label: c.label.clone(),
-                        sample: None,
-                    }
-                } else if n == 0 {
-                    LegendEntry {
-                        label: format!(
-                            "{} (not plotted: no {} values)",
-                            c.label,
-                            if self.x.scale == super::Scale::Log
-                                || self.y.scale == super::Scale::Log
-                            {
-                                "positive finite"
-                            } else {
-                                "finite"
-                            }
-                        ),
-                        sample: None,
-                    }
-                } else {
-                    LegendEntry {
-                        label: match self.identical_to(c, &chart) {
-                            Some(first) => {
-                                format!("{} (identical to {first}, drawn over it)", c.label)
-                            }
-                            None => c.label.clone(),
-                        },
-                        sample: Some(Self::sample(look)),
-                    }
-                });
+            chart.legend.push(if c.style == Style::NotPlotted {
+                // [`Curve::not_plotted`]: the label already says why.
+                LegendEntry {
+                    label: c.label.clone(),
+                    sample: None,
+                }
+            } else if n == 0 {
+                LegendEntry {
+                    label: format!(
+                        "{} (not plotted: no {} values)",
+                        c.label,
+                        if self.x.scale == super::Scale::Log || self.y.scale == super::Scale::Log {
+                            "positive finite"
+                        } else {
+                            "finite"
+                        }
+                    ),
+                    sample: None,
+                }
+            } else {
+                LegendEntry {
+                    label: match self.identical_to(c, &chart) {
+                        Some(first) => {
+                            format!("{} (identical to {first}, drawn over it)", c.label)
+                        }
+                        None => c.label.clone(),
+                    },
+                    sample: Some(Self::sample(look)),
+                }
+            });
         }
         let mut occupied = Vec::new();
         for c in &self.curves {
@@ -372,6 +368,25 @@ mod tests {
             panic!("line samples expected: {:?}", chart.legend);
         };
         assert!(c0 != c1 && d0 != d1 && m0 != m1);
+    }
+
+    /// Cases without a value are a legend entry that names them, draw nothing, take no
+    /// style from the data curves and leave the figure without defects.
+    #[test]
+    fn cases_without_a_value_are_named_in_the_legend_only() {
+        let mut f = Figure::new("e", "error", Axis::log("dx", "1"), Axis::log("error", "1"));
+        f.push(Curve::line("sph", vec![(0.1, 0.02), (0.05, 0.01)]));
+        let cases: Vec<String> = (1..=5).map(|k| format!("run {k}")).collect();
+        f.push(Curve::not_plotted("unstable", &cases));
+        f.push(Curve::line("esph", vec![(0.1, 0.03), (0.05, 0.02)]));
+        let chart = f.chart();
+        assert!(chart.defects().is_empty(), "{:?}", chart.defects());
+        assert_eq!(
+            chart.legend[1].label,
+            "unstable, not plotted: run 1, run 2, run 3 (+ 2 more)"
+        );
+        assert_eq!(chart.legend[1].sample, None);
+        assert_ne!(chart.legend[0].sample, chart.legend[2].sample);
     }
 
     /// A curve that exactly covers an earlier one says so in the legend; a near-copy does not.

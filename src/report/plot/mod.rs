@@ -112,6 +112,8 @@ pub enum Style {
     /// Grey small rings, no line: scattered reference data (digitised measurements), styled
     /// as a reference so that it takes no method's colour.
     ReferencePoints,
+    /// A legend entry only, for cases with no value to draw ([`Curve::not_plotted`]).
+    NotPlotted,
 }
 
 /// The largest number of points a line curve has and still gets markers on its samples.
@@ -183,7 +185,11 @@ impl Curve {
         if cases.len() > SHOWN {
             list.push_str(&format!(" (+ {} more)", cases.len() - SHOWN));
         }
-        Self::points(format!("{why}, not plotted: {list}"), Vec::new())
+        Self {
+            label: format!("{why}, not plotted: {list}"),
+            points: Vec::new(),
+            style: Style::NotPlotted,
+        }
     }
 
     /// A log-log slope guide `y = y0·(x/x0)^slope` from `x0` to `x1`.
