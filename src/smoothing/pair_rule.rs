@@ -90,16 +90,7 @@ impl PairRule {
     ) -> PairGeometry<D> {
         match self {
             PairRule::Own => {
-                let q = shape_i.q2(r).sqrt();
-                let m = shape_i.metric_times(r);
-                PairGeometry {
-                    rule: self,
-                    q_i: q,
-                    q_j: q,
-                    m_i: m,
-                    m_j: m,
-                    det: 1.0,
-                }
+                PairGeometry::one_metric(self, shape_i.q2(r).sqrt(), shape_i.metric_times(r), 1.0)
             }
             PairRule::Average | PairRule::PerTerm => PairGeometry {
                 rule: self,
@@ -113,15 +104,7 @@ impl PairRule {
                 let h = (shape_i.h_matrix() + shape_j.h_matrix()) * 0.5;
                 let hr = h * r;
                 let m = h * hr;
-                let q = hr.norm();
-                PairGeometry {
-                    rule: self,
-                    q_i: q,
-                    q_j: q,
-                    m_i: m,
-                    m_j: m,
-                    det: determinant(&h),
-                }
+                PairGeometry::one_metric(self, hr.norm(), m, determinant(&h))
             }
         }
     }
@@ -206,14 +189,19 @@ impl<const D: usize> PairGeometry<D> {
     /// reduces to it).
     #[inline(always)]
     pub fn isotropic(r: &Vector<D>) -> Self {
-        let q = r.norm_squared().sqrt();
+        Self::one_metric(PairRule::Own, r.norm_squared().sqrt(), *r, 1.0)
+    }
+
+    /// A geometry whose two sides share one metric (`own`, `pair_tensor`, isotropic).
+    #[inline(always)]
+    fn one_metric(rule: PairRule, q: f64, m: Vector<D>, det: f64) -> Self {
         Self {
-            rule: PairRule::Own,
+            rule,
             q_i: q,
             q_j: q,
-            m_i: *r,
-            m_j: *r,
-            det: 1.0,
+            m_i: m,
+            m_j: m,
+            det,
         }
     }
 
