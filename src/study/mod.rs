@@ -10,7 +10,7 @@
 //! [`spec::StudySpec::resolve`] (parse, apply a profile and `--set` overrides, expand sweeps
 //! into [`Case`]s), [`validate::validate_run`] (the validation phase before any case runs:
 //! [`ranges`], [`reference`](mod@reference), [`budget`], [`lines`]), [`runner::run_study`] (run
-//! cases in parallel, each within its wall-clock budget, summarise, evaluate checks, write the
+//! cases in parallel, costliest first by [`queue`], each within its wall-clock budget, summarise, evaluate checks, write the
 //! report atomically), [`fit`] (least-squares slope with a confidence interval),
 //! [`baseline`] (regression gate against our own accepted numbers), [`methods`] (the method
 //! library `studies/methods.toml` and a study's `[parameters.methods]`), [`cache`] (each
@@ -98,6 +98,7 @@ pub mod lines;
 pub mod methods;
 pub mod overrides;
 mod progress;
+pub mod queue;
 pub mod ranges;
 pub mod reference;
 pub mod runner;

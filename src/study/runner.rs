@@ -1,5 +1,6 @@
 //! Running a resolved study: validate it ([`super::validate::check_study`]), run the cases in
-//! parallel (rayon, results collected in case order so nothing depends on the thread count),
+//! parallel, costliest first ([`super::queue`]; results collected in case order so nothing
+//! depends on the thread count),
 //! each with its wall-clock budget — or reuse a case's result from the case cache
 //! ([`super::cache`]) when its key matches — summarise, evaluate the checks, and write the
 //! report atomically (into `DIR/.<id>.partial-<pid>`, renamed to `DIR/<id>` only when every
@@ -18,12 +19,12 @@
 use super::budget::Budget;
 use super::cache::{self, CacheMode, CaseKey, CaseOrigin, build_id, case_keys};
 use super::check::{CaseOutcomes, CheckRow, evaluate};
+use super::queue::longest_first;
 use super::spec::ResolvedSpec;
 use super::validate::{Problems, check_study};
 use super::{CaseError, CaseOutput, CaseStatus, Metric, Progress, Study, SummaryInput, VtkOptions};
 use crate::report::{self, Provenance, StudyReport};
 use indicatif::ProgressBar;
-use rayon::prelude::*;
 use std::fmt;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -315,35 +316,39 @@ fn obtain(
         CacheMode::Reuse(d) => Some(d.as_path()),
         CacheMode::Off | CacheMode::Fresh(_) => None,
     };
-    let results: Vec<Result<(CaseOutput, bool), RunError>> = indices
-        .par_iter()
-        .map(|&i| {
-            let (case, key) = (&spec.cases[i], &keys[i]);
-            if let Some(dir) = reuse {
-                match cache::store::load(dir, key) {
-                    Ok(Some(o)) => {
-                        bar.inc(1);
-                        return Ok((o, true));
-                    }
-                    Ok(None) => {}
-                    Err(e) => bar.suspend(|| {
-                        eprintln!("warning: ignoring a damaged cache entry ({e}); running the case")
-                    }),
+    // Longest first by the estimated particle-steps: the costliest case sets the study's
+    // wall time unless it starts at once (see `queue`).
+    let cost = |&i: &usize| {
+        study
+            .estimate(&spec.cases[i])
+            .map_or(0.0, |e| e.particles * e.steps)
+    };
+    let results: Vec<Result<(CaseOutput, bool), RunError>> = longest_first(indices, cost, |&i| {
+        let (case, key) = (&spec.cases[i], &keys[i]);
+        if let Some(dir) = reuse {
+            match cache::store::load(dir, key) {
+                Ok(Some(o)) => {
+                    bar.inc(1);
+                    return Ok((o, true));
                 }
+                Ok(None) => {}
+                Err(e) => bar.suspend(|| {
+                    eprintln!("warning: ignoring a damaged cache entry ({e}); running the case")
+                }),
             }
-            let t0 = Instant::now();
-            let out = study.run_case(case, &progress);
-            bar.inc(1);
-            let mut out = out.map_err(RunError::Case)?;
-            out.metric("wall_s", t0.elapsed().as_secs_f64());
-            if let Some(dir) = options.cache.dir()
-                && !matches!(out.status, CaseStatus::TimedOut { .. })
-            {
-                cache::store::store(dir, key, &out).map_err(RunError::Cache)?;
-            }
-            Ok((out, false))
-        })
-        .collect();
+        }
+        let t0 = Instant::now();
+        let out = study.run_case(case, &progress);
+        bar.inc(1);
+        let mut out = out.map_err(RunError::Case)?;
+        out.metric("wall_s", t0.elapsed().as_secs_f64());
+        if let Some(dir) = options.cache.dir()
+            && !matches!(out.status, CaseStatus::TimedOut { .. })
+        {
+            cache::store::store(dir, key, &out).map_err(RunError::Cache)?;
+        }
+        Ok((out, false))
+    });
     results.into_iter().collect()
 }
 
