@@ -366,6 +366,14 @@ impl<const D: usize, S: SolverShape<D>> Solver<D, S> {
             thinnest_wall(&w, &particles.x[nf..particles.n_sources()], scene.dx)
         });
         check_wall_layers(wall_layers, method.kernel_reach() * h, scene.dx)?;
+        let continuity = matches!(terms.density, Density::Continuity { .. });
+        if scene.sponge.is_some_and(|s| s.density_tau.is_some()) && !continuity {
+            return Err(SolverError::Parameter(
+                "the sponge's density relaxation needs continuity density (summation \
+                 recomputes ρ from the positions every step)"
+                    .into(),
+            ));
+        }
         Ok(Self {
             domain: scene.domain,
             walls_at: scene.walls_at,
@@ -376,7 +384,7 @@ impl<const D: usize, S: SolverShape<D>> Solver<D, S> {
             method,
             config,
             eos,
-            continuity: matches!(terms.density, Density::Continuity { .. }),
+            continuity,
             pressure_form: terms.pressure.form,
             viscosity: terms.viscosity,
             k_density,
@@ -1692,6 +1700,9 @@ impl<const D: usize, S: SolverShape<D>, KD: Kernel<D>, KP: Kernel<D>>
         }
         if let Some((sponge, target)) = &self.sponge {
             a += sponge.acceleration(target, &self.x[i], &v_i);
+            if self.continuity {
+                drho += sponge.density_rate(&self.x[i], rho_i, self.rho0_visc);
+            }
         }
         if let Some((diffusion, coefficient)) = &self.diffusion {
             drho += coefficient * self.diffusion_rate(i, neighbours, diffusion);

@@ -22,7 +22,22 @@
 //! `v̇ = −v/τ`); the acoustic step of weakly compressible SPH is far below that for any
 //! relaxation time of a convective scale.
 //!
-//! Entry points: [`Sponge`], [`Sponge::acceleration`].
+//! **Density relaxation** (optional, continuity density only): the zone also relaxes the
+//! density towards the rest density,
+//!
+//! ```text
+//! (dρ/dt)_s = σ(x) (ρ₀ − ρ) / τ_ρ,
+//! ```
+//!
+//! the sponge layer of compressible-flow codes, which damps every variable of the wave
+//! towards the target state (Israeli & Orszag 1981, J. Comput. Phys. 41:115; Colonius 2004,
+//! Annu. Rev. Fluid Mech. 36:315). Relaxing the velocity alone absorbs little of a sound wave:
+//! at `c₀ = 10 U` a wave crosses the `1.5 D` zone in `0.15 D/U`, keeping `exp(−½·0.15/τ)` =
+//! 47 % of its velocity at `τ = 0.1`, and the density part is untouched. In a periodic box the
+//! sound that the body and its wake radiate then stays in the box; `τ_ρ ≪ L_s/c₀` absorbs it.
+//! Forward Euler on `ρ̇ = −(ρ − ρ₀)/τ_ρ` is stable for `Δt < 2τ_ρ`.
+//!
+//! Entry points: [`Sponge`], [`Sponge::acceleration`], [`Sponge::density_rate`].
 
 use crate::math::Vector;
 
@@ -43,6 +58,8 @@ pub struct Sponge<const D: usize> {
     pub pulse: f64,
     /// Pulse duration `T_p` (0: none).
     pub pulse_time: f64,
+    /// Density relaxation time `τ_ρ` (`None`: the zone relaxes the velocity only).
+    pub density_tau: Option<f64>,
 }
 
 impl<const D: usize> Sponge<D> {
@@ -56,6 +73,11 @@ impl<const D: usize> Sponge<D> {
         }
         if !(self.tau > 0.0 && self.speed.is_finite() && self.pulse.is_finite()) {
             return Err(format!("sponge τ = {} must be > 0", self.tau));
+        }
+        if let Some(t) = self.density_tau
+            && !(t > 0.0 && t.is_finite())
+        {
+            return Err(format!("sponge density τ_ρ = {t} must be > 0"));
         }
         if self.pulse_time.is_nan() || self.pulse_time < 0.0 {
             return Err(format!("pulse time {} must be ≥ 0", self.pulse_time));
@@ -94,6 +116,19 @@ impl<const D: usize> Sponge<D> {
             Vector::<D>::zeros()
         }
     }
+
+    /// `(dρ/dt)_s = σ(x)(ρ₀ − ρ)/τ_ρ` for a particle at `x` of density `rho` (0 without
+    /// density relaxation).
+    #[inline]
+    pub fn density_rate(&self, x: &Vector<D>, rho: f64, rho0: f64) -> f64 {
+        match self.density_tau {
+            Some(tau) => {
+                let w = self.weight(x);
+                if w > 0.0 { w * (rho0 - rho) / tau } else { 0.0 }
+            }
+            None => 0.0,
+        }
+    }
 }
 
 #[cfg(test)]
@@ -109,6 +144,7 @@ mod tests {
             tau: 0.1,
             pulse: 0.2,
             pulse_time: 4.0,
+            density_tau: None,
         }
     }
 
@@ -125,6 +161,14 @@ mod tests {
         assert!((at(0.5) - 0.5).abs() < 1e-12);
         assert!(s.check().is_ok());
         assert!(Sponge::<2> { tau: 0.0, ..s }.check().is_err());
+        assert!(
+            Sponge::<2> {
+                density_tau: Some(0.0),
+                ..s
+            }
+            .check()
+            .is_err()
+        );
         assert!(Sponge::<2> { length: 10.0, ..s }.check().is_err());
     }
 
@@ -141,5 +185,18 @@ mod tests {
             &Vector::zeros(),
         );
         assert!((a - Vector::<2>::new(15.0, 0.0)).norm() < 1e-12);
+    }
+
+    #[test]
+    fn density_relaxes_to_rest_inside_the_zone_only() {
+        let s = Sponge::<2> {
+            density_tau: Some(0.01),
+            ..sponge()
+        };
+        let at = |x: f64, rho: f64| s.density_rate(&Vector::<2>::new(x, 0.3), rho, 1.0);
+        assert!((at(0.0, 1.02) + 2.0).abs() < 1e-12);
+        assert!((at(9.5, 0.99) - 0.5).abs() < 1e-12);
+        assert_eq!(at(5.0, 1.02), 0.0);
+        assert_eq!(sponge().density_rate(&Vector::<2>::zeros(), 1.02, 1.0), 0.0);
     }
 }

@@ -55,7 +55,7 @@ use super::free_surface::{percentile, read_reference};
 use super::viscous;
 use crate::harness::{self, FlowCase, FlowRun, Physics, ResolvedMethod, Schedule, TimeBins, slug};
 use crate::math::Vector;
-use crate::method::{RunConfig, Sponge};
+use crate::method::{Density, RunConfig, Sponge};
 use crate::report::fmt_sig;
 use crate::report::plot::{Axis, ColourMap, Curve, FieldPicture, Figure, Layer};
 use crate::scene;
@@ -87,6 +87,8 @@ struct Params {
     upstream: f64,
     sponge_length: f64,
     sponge_tau: f64,
+    /// The sponge's density relaxation time `τ_ρ` (0: velocity relaxation only).
+    sponge_density_tau: f64,
     pulse: f64,
     pulse_time: f64,
     t_end: f64,
@@ -184,6 +186,28 @@ fn setup(case: &Case) -> Result<Setup, InputError> {
         return bad(
             "sponge_tau",
             "sponge_length > 0, 0 < sponge_tau ≤ sponge_length (the zone must relax what crosses it)".into(),
+        );
+    }
+    // Forward Euler on ρ̇ = −σ(ρ − ρ₀)/τ_ρ is stable for Δt < 2τ_ρ; the acoustic step is at
+    // most 0.25·h/c₀ with h ≤ 4Δx, so τ_ρ ≥ 1/(n·c₀/U) keeps Δt/τ_ρ ≤ 1.
+    let tau_rho_min = 1.0 / (p.n as f64 * p.c0_over_u);
+    let continuity = matches!(method.method.terms().density, Density::Continuity { .. });
+    if p.sponge_density_tau != 0.0 && !continuity {
+        return bad(
+            "sponge_density_tau",
+            format!(
+                "{}: `{}` uses summation density, which recomputes ρ from the positions every step; the density relaxation needs continuity density (0 turns it off)",
+                p.sponge_density_tau, method.id
+            ),
+        );
+    }
+    if p.sponge_density_tau != 0.0 && p.sponge_density_tau < tau_rho_min {
+        return bad(
+            "sponge_density_tau",
+            format!(
+                "{} must be 0 (off) or ≥ 1/(n·c0_over_u) = {tau_rho_min:.3e} D/U (stable explicit relaxation)",
+                p.sponge_density_tau
+            ),
         );
     }
     if !(p.pulse.abs() <= 0.5 && p.pulse_time >= 0.0) {
@@ -442,6 +466,7 @@ fn run(case: &Case, s: &Setup, progress: &Progress) -> Result<CaseOutput, CaseEr
         tau: p.sponge_tau,
         pulse: p.pulse,
         pulse_time: p.pulse_time,
+        density_tau: (p.sponge_density_tau > 0.0).then_some(p.sponge_density_tau),
     };
     sponge.check().map_err(err)?;
     scene.sponge = Some(sponge);

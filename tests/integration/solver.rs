@@ -392,6 +392,7 @@ fn sponge_drives_a_periodic_box_to_its_speed() {
         tau: 0.05,
         pulse: 0.2,
         pulse_time: 0.5,
+        density_tau: None,
     });
     let terms = SphTerms {
         eos: Eos::Linear {
@@ -426,6 +427,61 @@ fn sponge_drives_a_periodic_box_to_its_speed() {
     // The pulse did push sideways (the sponge acts), and left no drift.
     assert!(peak_vy > 0.01 * u, "{peak_vy}");
     assert!((d.momentum[1] / m).abs() < 0.01 * u, "{d:?}");
+}
+
+/// The sponge's density relaxation (continuity density): a box at rest, compressed by 2 %,
+/// loses its excess density in the zone (and, through the pressure waves that follow, in the
+/// box) much faster with `τ_ρ` than without; with summation density the option is refused.
+#[test]
+fn the_sponge_relaxes_the_density_of_a_continuity_run() {
+    let dx = 0.05;
+    let run = |density_tau: Option<f64>, density: Density| {
+        let mut s =
+            scene::periodic_box::<2>(&Vector::<2>::new(2.0, 0.5), dx, 3.0 * dx, 1.0, 0.0, 0);
+        let nf = s.particles.n_fluid();
+        s.particles.rho[..nf].iter_mut().for_each(|r| *r = 1.02);
+        s.sponge = Some(Sponge {
+            start: 0.0,
+            length: 0.5,
+            period: 2.0,
+            speed: 0.0,
+            tau: 0.05,
+            pulse: 0.0,
+            pulse_time: 0.0,
+            density_tau,
+        });
+        let terms = SphTerms {
+            eos: Eos::Linear {
+                sound: SoundSpeed::Given { c0: 20.0 },
+                clamp_negative: false,
+            },
+            pressure: Pressure {
+                form: PressureForm::Monaghan1992,
+                kernel: KernelKind::WendlandC2,
+            },
+            density,
+            viscosity: Viscosity::Muller2003 { nu: 0.01 },
+            ..SphTerms::default()
+        };
+        let mut sim = Simulation::new(Method::Sph(terms), s, RunConfig::default())?;
+        let out = sim.run(0.5, 1_000_000, |_, _| {});
+        assert!(out.is_completed(), "{out:?}");
+        let p = sim.particles();
+        Ok::<f64, esph::method::SolverError>(
+            p.rho[..nf].iter().map(|r| (r - 1.0).abs()).sum::<f64>() / nf as f64,
+        )
+    };
+    let continuity = Density::Continuity {
+        kernel: KernelKind::WendlandC2,
+    };
+    let without = run(None, continuity).unwrap();
+    let with = run(Some(0.01), continuity).unwrap();
+    assert!(without > 0.015, "{without}");
+    assert!(with < 0.5 * without, "{with} against {without}");
+    let summation = Density::Summation {
+        kernel: KernelKind::WendlandC2,
+    };
+    assert!(run(Some(0.01), summation).is_err());
 }
 
 /// A wall-bounded channel scene run to `t_end` with linear-EOS SPH (sound speed `c0`),
