@@ -4,11 +4,16 @@
 //! the 24 of a 2D [`Neighbour`]): the refinement recomputes `r_ij` from the positions anyway.
 //!
 //! A pair outside `R` at the last build can be within the current need `max a · h` only if
-//! `need + 2 d_max > R`, with `d_max` the largest displacement since the build; below that
-//! the candidates are complete and the refined lists equal a fresh search (tested against
-//! the brute-force oracle on moving particles). The decision uses a maximum, which does not
-//! depend on the order of evaluation, and the refined lists keep the candidates' fixed order:
-//! results stay independent of the thread count.
+//! `need + |d_i − d_j| > R` for displacements `d` since the build. Two bounds on
+//! `|d_i − d_j|` are taken, the smaller deciding: `2 d_max` (`d_max` the largest
+//! displacement) and the diagonal of the box that holds every displacement (`d_i − d_j` lies
+//! componentwise within the box's extent). The second is what a stream needs: when
+//! everything drifts at `U` (the cylinder wake), `2 d_max` grows with `2·1.6 U t` while the
+//! box of displacements grows with the spread of the velocities only. Below the bound the
+//! candidates are complete and the refined lists equal a fresh search (tested against the
+//! brute-force oracle on moving particles). The decision uses maxima and minima, which do
+//! not depend on the order of evaluation, and the refined lists keep the candidates' fixed
+//! order: results stay independent of the thread count.
 
 use super::{
     CHUNK, CellGrid, Csr, Domain, Neighbour, NeighbourError, NeighbourLists, Prune, Roles, accept,
@@ -29,7 +34,7 @@ pub struct VerletSearch<const D: usize> {
     skin: f64,
     valid: bool,
     rebuilds: u64,
-    partial_max: Vec<f64>,
+    partial: Vec<DisplacementBox<D>>,
 }
 
 impl<const D: usize> VerletSearch<D> {
@@ -43,7 +48,7 @@ impl<const D: usize> VerletSearch<D> {
             skin: skin.max(0.0),
             valid: false,
             rebuilds: 0,
-            partial_max: Vec::new(),
+            partial: Vec::new(),
         }
     }
 
@@ -67,7 +72,7 @@ impl<const D: usize> VerletSearch<D> {
         self.grid.heap_bytes()
             + chunks_heap_bytes(&self.candidates)
             + self.built_at.capacity() * std::mem::size_of::<Vector<D>>()
-            + self.partial_max.capacity() * 8
+            + self.partial.capacity() * std::mem::size_of::<DisplacementBox<D>>()
     }
 
     /// Writes to `out` exactly what [`CellGrid::search`] would, rebuilding the candidates
@@ -85,7 +90,7 @@ impl<const D: usize> VerletSearch<D> {
         let domain = *self.grid.domain();
         let rebuild = !self.valid
             || self.built_at.len() != x.len()
-            || need + 2.0 * self.max_displacement(&domain, x) > self.reach;
+            || need + self.relative_displacement_bound(&domain, x) > self.reach;
         if rebuild {
             let mut reach = need * (1.0 + self.skin);
             // Keep the minimum image unambiguous: the skin may not push past half a period.
@@ -135,8 +140,10 @@ impl<const D: usize> VerletSearch<D> {
         Ok(rebuild)
     }
 
-    /// Largest displacement since the last build (minimum image), per chunk then reduced.
-    fn max_displacement(&mut self, domain: &Domain<D>, x: &[Vector<D>]) -> f64 {
+    /// A bound on `|d_i − d_j|` over all pairs since the last build (minimum-image
+    /// displacements): the smaller of `2 max |d|` and the diagonal of the displacements'
+    /// bounding box, per chunk then reduced.
+    fn relative_displacement_bound(&mut self, domain: &Domain<D>, x: &[Vector<D>]) -> f64 {
         if self.built_at.len() != x.len() {
             return f64::INFINITY;
         }
@@ -144,12 +151,50 @@ impl<const D: usize> VerletSearch<D> {
         x.par_chunks(CHUNK * 8)
             .enumerate()
             .map(|(c, xs)| {
-                xs.iter()
-                    .enumerate()
-                    .map(|(k, p)| domain.min_image(p - built[c * CHUNK * 8 + k]).norm())
-                    .fold(0.0, f64::max)
+                let mut b = DisplacementBox::<D>::empty();
+                for (k, p) in xs.iter().enumerate() {
+                    b.add(&domain.min_image(p - built[c * CHUNK * 8 + k]));
+                }
+                b
             })
-            .collect_into_vec(&mut self.partial_max);
-        self.partial_max.iter().copied().fold(0.0, f64::max)
+            .collect_into_vec(&mut self.partial);
+        let b = self
+            .partial
+            .iter()
+            .fold(DisplacementBox::<D>::empty(), |a, b| a.merge(b));
+        (2.0 * b.max_norm).min((b.hi - b.lo).norm())
+    }
+}
+
+/// The bounding box and the largest norm of a set of displacements.
+#[derive(Clone, Copy, Debug)]
+struct DisplacementBox<const D: usize> {
+    lo: Vector<D>,
+    hi: Vector<D>,
+    max_norm: f64,
+}
+
+impl<const D: usize> DisplacementBox<D> {
+    fn empty() -> Self {
+        Self {
+            lo: Vector::<D>::repeat(f64::INFINITY),
+            hi: Vector::<D>::repeat(f64::NEG_INFINITY),
+            max_norm: 0.0,
+        }
+    }
+
+    #[inline]
+    fn add(&mut self, d: &Vector<D>) {
+        self.lo = self.lo.inf(d);
+        self.hi = self.hi.sup(d);
+        self.max_norm = self.max_norm.max(d.norm());
+    }
+
+    fn merge(self, o: &Self) -> Self {
+        Self {
+            lo: self.lo.inf(&o.lo),
+            hi: self.hi.sup(&o.hi),
+            max_norm: self.max_norm.max(o.max_norm),
+        }
     }
 }

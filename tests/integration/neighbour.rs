@@ -294,3 +294,42 @@ fn verlet_lists_equal_a_fresh_search_while_particles_move() {
         );
     }
 }
+
+#[test]
+fn a_drifting_stream_keeps_its_verlet_candidates_and_equals_a_fresh_search() {
+    // Everything drifts by (0.1, 0.05)·h per step with jitter of ±0.005 h in a periodic box:
+    // pairs change only through the jitter. The bound 2·max|d| would rebuild about every
+    // second step (skin 0.3 h); the box of displacements keeps one set of candidates for
+    // ~20 steps. The lists must equal the brute-force oracle at every step either way.
+    use esph::neighbour::VerletSearch;
+    let d = unit_box::<2>().with_periodic([true, true]);
+    let n = 800;
+    let mut x = cloud(n, &d, 23);
+    let mut g = SplitMix64::new(24);
+    let h = 0.05;
+    let shapes = vec![Isotropic; n];
+    let roles = Roles::all(n);
+    let mut search = VerletSearch::new(d, 0.3);
+    let mut lists = NeighbourLists::default();
+    let steps = 40;
+    for step in 0..steps {
+        search
+            .update(&x, &shapes, h, roles, Prune::Support, &mut lists)
+            .unwrap();
+        let oracle = brute_force(&d, &x, &shapes, h, roles, Prune::Support);
+        for (i, expected) in oracle.iter().enumerate() {
+            let mut got = lists.of(i).to_vec();
+            got.sort_by_key(|n| n.j);
+            assert_eq!(&got, expected, "step {step}, particle {i}");
+        }
+        for p in &mut x {
+            let jitter = Vector::<2>::new(g.range(-5e-3, 5e-3), g.range(-5e-3, 5e-3));
+            *p = d.wrap(*p + (Vector::<2>::new(0.1, 0.05) + jitter) * h);
+        }
+    }
+    assert!(
+        (1..=4).contains(&search.rebuilds()),
+        "{} rebuilds in {steps} steps of a drifting stream",
+        search.rebuilds()
+    );
+}
