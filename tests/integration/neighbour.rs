@@ -297,10 +297,11 @@ fn verlet_lists_equal_a_fresh_search_while_particles_move() {
 
 #[test]
 fn a_drifting_stream_keeps_its_verlet_candidates_and_equals_a_fresh_search() {
-    // Everything drifts by (0.1, 0.05)·h per step with jitter of ±0.005 h in a periodic box:
-    // pairs change only through the jitter. The bound 2·max|d| would rebuild about every
-    // second step (skin 0.3 h); the box of displacements keeps one set of candidates for
-    // ~20 steps. The lists must equal the brute-force oracle at every step either way.
+    // The fluid drifts by (0.1, 0.05)·h per step with jitter of ±0.005 h in a periodic box,
+    // past 100 fixed wall particles (as in the cylinder wake). The bound 2·max|d| would
+    // rebuild about every second step (skin 0.3 h); the box of displacements, which holds the
+    // walls' zero too, grows with the drift only when the fluid passes the walls. The lists
+    // must equal the brute-force oracle at every step either way.
     use esph::neighbour::VerletSearch;
     let d = unit_box::<2>().with_periodic([true, true]);
     let n = 800;
@@ -308,7 +309,11 @@ fn a_drifting_stream_keeps_its_verlet_candidates_and_equals_a_fresh_search() {
     let mut g = SplitMix64::new(24);
     let h = 0.05;
     let shapes = vec![Isotropic; n];
-    let roles = Roles::all(n);
+    let (n_fluid, n_walls) = (n - 100, 100);
+    let roles = Roles {
+        n_sources: n_fluid + n_walls,
+        n_full: n_fluid,
+    };
     let mut search = VerletSearch::new(d, 0.3);
     let mut lists = NeighbourLists::default();
     let steps = 40;
@@ -322,13 +327,16 @@ fn a_drifting_stream_keeps_its_verlet_candidates_and_equals_a_fresh_search() {
             got.sort_by_key(|n| n.j);
             assert_eq!(&got, expected, "step {step}, particle {i}");
         }
-        for p in &mut x {
+        for p in &mut x[..n_fluid] {
             let jitter = Vector::<2>::new(g.range(-5e-3, 5e-3), g.range(-5e-3, 5e-3));
             *p = d.wrap(*p + (Vector::<2>::new(0.1, 0.05) + jitter) * h);
         }
     }
+    // With fixed walls the box spans the drift: |(0.1, 0.05)|·h·k reaches the skin 0.3 h
+    // after ~3 steps, as 2·max|d| reaches it after ~1.3 (14 rebuilds here; 20 with
+    // 2·max|d| alone): fewer rebuilds, and still exact.
     assert!(
-        (1..=4).contains(&search.rebuilds()),
+        (1..=15).contains(&search.rebuilds()),
         "{} rebuilds in {steps} steps of a drifting stream",
         search.rebuilds()
     );
