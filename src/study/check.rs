@@ -121,6 +121,11 @@ pub struct CheckSpec {
     /// this key in the same change.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub known_failure: Option<String>,
+    /// The profiles whose runs judge this check (empty: every profile). A check whose
+    /// question only the full run can answer (a window the quick run does not reach) names
+    /// `["full"]`; the other profiles neither evaluate it nor require it to select a case.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub profiles: Vec<String>,
 }
 
 /// What a check (or claim test) does when a selected value rests on a case that did not

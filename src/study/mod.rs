@@ -72,6 +72,7 @@
 //! derived = false             # true: the selector names summary metrics, not cases
 //! known_failure = "…"         # optional: known to fail (what was measured, which issue);
 //!                             # still reported as `fail`, and the quick test requires it to fail
+//! profiles = ["full"]         # optional: only these profiles judge it (default: all)
 //!
 //! [[baselines]]               # regression gate, see baseline::BaselineSpec (optional)
 //! metric = "l2.corrected.sincos"

@@ -227,6 +227,16 @@ impl StudySpec {
         for (i, c) in spec.checks.iter().enumerate() {
             let key = format!("checks[{i}] ({})", c.name);
             c.validate().map_err(|m| InputError::key(path, &key, m))?;
+            if let Some(p) = c.profiles.iter().find(|p| !spec.profiles.contains_key(*p)) {
+                return Err(InputError::key(
+                    path,
+                    format!("{key}.profiles"),
+                    format!(
+                        "no profile `{p}`; profiles: {}",
+                        spec.profiles.keys().cloned().collect::<Vec<_>>().join(", ")
+                    ),
+                ));
+            }
             let known = spec.references.iter().any(|r| r.id == c.reference);
             if !known && !c.reference.starts_with("analytic:") {
                 return Err(InputError::key(
@@ -327,7 +337,13 @@ impl StudySpec {
             }
         }
         let cases = expand(&groups, &params, file, reference_dir)?;
-        let canonical = canonical_text(profile, &params, &groups, &self.checks);
+        let checks: Vec<CheckSpec> = self
+            .checks
+            .iter()
+            .filter(|c| c.profiles.is_empty() || c.profiles.iter().any(|p| p == profile))
+            .cloned()
+            .collect();
+        let canonical = canonical_text(profile, &params, &groups, &checks);
         Ok(ResolvedSpec {
             id: self.id.clone(),
             file: file.clone(),
@@ -339,7 +355,7 @@ impl StudySpec {
             sweep: groups,
             references: self.references.clone(),
             reference_dir: reference_dir.to_path_buf(),
-            checks: self.checks.clone(),
+            checks,
             cases,
             estimated_runtime_s: prof.estimated_runtime_s,
             overrides: overrides
@@ -605,6 +621,26 @@ reference = "analytic: none"
         let bad = text.replace("skip = [\"g\"]", "skip = [\"zz\"]");
         let e = StudySpec::parse(Path::new("studies/x.toml"), &bad).unwrap_err();
         assert_eq!(e.key.as_deref(), Some("profiles.full.skip"), "{e}");
+    }
+
+    #[test]
+    fn a_check_can_be_judged_by_some_profiles_only() {
+        let text = SPEC.replace(
+            "reference = \"analytic: none\"\n",
+            "reference = \"analytic: none\"\nprofiles = [\"full\"]\n",
+        );
+        let s = StudySpec::parse(Path::new("studies/x.toml"), &text).unwrap();
+        let full = s.resolve("full", &[], Path::new("reference")).unwrap();
+        let quick = s.resolve("quick", &[], Path::new("reference")).unwrap();
+        assert_eq!(full.checks.len(), 1);
+        assert!(quick.checks.is_empty());
+        let plain = spec()
+            .resolve("quick", &[], Path::new("reference"))
+            .unwrap();
+        assert_eq!(plain.checks.len(), 1);
+        let bad = text.replace("profiles = [\"full\"]", "profiles = [\"fast\"]");
+        let e = StudySpec::parse(Path::new("studies/x.toml"), &bad).unwrap_err();
+        assert_eq!(e.key.as_deref(), Some("checks[0] (c).profiles"), "{e}");
     }
 
     #[test]
