@@ -434,7 +434,7 @@ impl<const D: usize, S: SolverShape<D>> Solver<D, S> {
             shapes: vec![S::default(); n],
             acc: vec![Vector::<D>::zeros(); nf],
             drho: vec![0.0; nf],
-            drho_kick: if matches!(terms.density, Density::Continuity { .. }) {
+            drho_kick: if continuity {
                 vec![0.0; nf]
             } else {
                 Vec::new()
@@ -1700,9 +1700,8 @@ impl<const D: usize, S: SolverShape<D>, KD: Kernel<D>, KP: Kernel<D>>
         }
         if let Some((sponge, target)) = &self.sponge {
             a += sponge.acceleration(target, &self.x[i], &v_i);
-            if self.continuity {
-                drho += sponge.density_rate(&self.x[i], rho_i, self.rho0_visc);
-            }
+            // Zero without density relaxation, which `new` refuses for summation density.
+            drho += sponge.density_rate(&self.x[i], rho_i, self.rho0_visc);
         }
         if let Some((diffusion, coefficient)) = &self.diffusion {
             drho += coefficient * self.diffusion_rate(i, neighbours, diffusion);

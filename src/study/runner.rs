@@ -16,7 +16,7 @@
 //! [`StudyResult`], [`CasesRun`], [`RunError`],
 //! [`project_root`], [`git_revision`], [`write_atomically`].
 
-use super::budget::Budget;
+use super::budget::{Budget, Estimate};
 use super::cache::{self, CacheMode, CaseKey, CaseOrigin, build_id, case_keys};
 use super::check::{CaseOutcomes, CheckRow, evaluate};
 use super::queue::longest_first;
@@ -175,10 +175,10 @@ pub fn run_study(
     options: &RunOptions,
 ) -> Result<StudyResult, RunError> {
     let start = Instant::now();
-    check_study(study, spec, &options.budget).map_err(RunError::Input)?;
+    let estimates = check_study(study, spec, &options.budget).map_err(RunError::Input)?;
     let keys = case_keys(spec).map_err(|e| RunError::Input(e.into()))?;
     let all: Vec<usize> = (0..spec.cases.len()).collect();
-    let obtained = obtain(study, spec, &keys, &all, out_dir, bar, options)?;
+    let obtained = obtain(study, spec, &keys, &estimates, &all, out_dir, bar, options)?;
     let cases = obtained
         .into_iter()
         .zip(&keys)
@@ -218,14 +218,16 @@ pub fn run_cases(
     bar: &ProgressBar,
     options: &RunOptions,
 ) -> Result<CasesRun, RunError> {
-    check_study(study, spec, &options.budget).map_err(RunError::Input)?;
+    let estimates = check_study(study, spec, &options.budget).map_err(RunError::Input)?;
     let Some(dir) = options.cache.dir() else {
         return Err(RunError::Cache(
             "off, but running selected cases stores them there".into(),
         ));
     };
     let keys = case_keys(spec).map_err(|e| RunError::Input(e.into()))?;
-    let obtained = obtain(study, spec, &keys, indices, out_dir, bar, options)?;
+    let obtained = obtain(
+        study, spec, &keys, &estimates, indices, out_dir, bar, options,
+    )?;
     bar.finish_and_clear();
     let cached = obtained.iter().filter(|(_, c)| *c).count();
     Ok(CasesRun {
@@ -291,12 +293,15 @@ pub fn assemble_study(
 const MISSING_LISTED: usize = 5;
 
 /// The output of each case of `indices`, in that order, with whether it came from the
-/// cache: looked up first unless the cache is off or fresh; run otherwise (in parallel, with
-/// `wall_s` added), and stored unless the cache is off or the case timed out.
+/// cache: looked up first unless the cache is off or fresh; run otherwise (in parallel,
+/// costliest first by the validation's `estimates`, one per case of `spec`, with `wall_s`
+/// added), and stored unless the cache is off or the case timed out.
+#[allow(clippy::too_many_arguments)]
 fn obtain(
     study: &dyn Study,
     spec: &ResolvedSpec,
     keys: &[CaseKey],
+    estimates: &[Estimate],
     indices: &[usize],
     out_dir: &Path,
     bar: &ProgressBar,
@@ -318,11 +323,7 @@ fn obtain(
     };
     // Longest first by the estimated particle-steps: the costliest case sets the study's
     // wall time unless it starts at once (see `queue`).
-    let cost = |&i: &usize| {
-        study
-            .estimate(&spec.cases[i])
-            .map_or(0.0, |e| e.particles * e.steps)
-    };
+    let cost = |&i: &usize| estimates[i].particles * estimates[i].steps;
     let results: Vec<Result<(CaseOutput, bool), RunError>> = longest_first(indices, cost, |&i| {
         let (case, key) = (&spec.cases[i], &keys[i]);
         if let Some(dir) = reuse {

@@ -377,38 +377,52 @@ fn momentum_is_conserved_by_symmetric_rules_and_not_by_own() {
     assert!(net(PairRule::Own) > 1e-6);
 }
 
-/// A periodic box at rest with a sponge zone: the zone is the only source of momentum, so
-/// the whole box must come up to the sponge's speed (the periodic channel's mass flux), and
-/// the transverse pulse must leave no transverse drift once it has ended.
-#[test]
-fn sponge_drives_a_periodic_box_to_its_speed() {
-    let (u, dx) = (1.0, 0.05);
+/// A 2 × 0.5 periodic box at rest (Δx = 0.05, support 3Δx, ρ₀ = 1) with a sponge zone
+/// 0 ≤ x < 0.5 (τ = 0.05) of the given target speed, pulse and density relaxation.
+fn sponge_box(speed: f64, pulse: f64, pulse_time: f64, density_tau: Option<f64>) -> Scene<2> {
+    let dx = 0.05;
     let mut s = scene::periodic_box::<2>(&Vector::<2>::new(2.0, 0.5), dx, 3.0 * dx, 1.0, 0.0, 0);
     s.sponge = Some(Sponge {
         start: 0.0,
         length: 0.5,
         period: 2.0,
-        speed: u,
+        speed,
         tau: 0.05,
-        pulse: 0.2,
-        pulse_time: 0.5,
-        density_tau: None,
+        pulse,
+        pulse_time,
+        density_tau,
     });
-    let terms = SphTerms {
+    s
+}
+
+/// The sponge tests' SPH: linear EOS with c₀ = 20, Monaghan's pressure form and Wendland C2,
+/// Müller viscosity ν = 0.01, and the given density estimator.
+fn sponge_terms(density: Density) -> SphTerms {
+    SphTerms {
         eos: Eos::Linear {
-            sound: SoundSpeed::Given { c0: 20.0 * u },
+            sound: SoundSpeed::Given { c0: 20.0 },
             clamp_negative: false,
         },
         pressure: Pressure {
             form: PressureForm::Monaghan1992,
             kernel: KernelKind::WendlandC2,
         },
-        density: Density::Summation {
-            kernel: KernelKind::WendlandC2,
-        },
+        density,
         viscosity: Viscosity::Muller2003 { nu: 0.01 },
         ..SphTerms::default()
-    };
+    }
+}
+
+/// A periodic box at rest with a sponge zone: the zone is the only source of momentum, so
+/// the whole box must come up to the sponge's speed (the periodic channel's mass flux), and
+/// the transverse pulse must leave no transverse drift once it has ended.
+#[test]
+fn sponge_drives_a_periodic_box_to_its_speed() {
+    let u = 1.0;
+    let s = sponge_box(u, 0.2, 0.5, None);
+    let terms = sponge_terms(Density::Summation {
+        kernel: KernelKind::WendlandC2,
+    });
     let mut sim = Simulation::new(Method::Sph(terms), s, RunConfig::default()).unwrap();
     let mut peak_vy: f64 = 0.0;
     let out = sim.run(6.0, 1_000_000, |p, d| {
@@ -434,35 +448,11 @@ fn sponge_drives_a_periodic_box_to_its_speed() {
 /// box) much faster with `τ_ρ` than without; with summation density the option is refused.
 #[test]
 fn the_sponge_relaxes_the_density_of_a_continuity_run() {
-    let dx = 0.05;
     let run = |density_tau: Option<f64>, density: Density| {
-        let mut s =
-            scene::periodic_box::<2>(&Vector::<2>::new(2.0, 0.5), dx, 3.0 * dx, 1.0, 0.0, 0);
+        let mut s = sponge_box(0.0, 0.0, 0.0, density_tau);
         let nf = s.particles.n_fluid();
         s.particles.rho[..nf].iter_mut().for_each(|r| *r = 1.02);
-        s.sponge = Some(Sponge {
-            start: 0.0,
-            length: 0.5,
-            period: 2.0,
-            speed: 0.0,
-            tau: 0.05,
-            pulse: 0.0,
-            pulse_time: 0.0,
-            density_tau,
-        });
-        let terms = SphTerms {
-            eos: Eos::Linear {
-                sound: SoundSpeed::Given { c0: 20.0 },
-                clamp_negative: false,
-            },
-            pressure: Pressure {
-                form: PressureForm::Monaghan1992,
-                kernel: KernelKind::WendlandC2,
-            },
-            density,
-            viscosity: Viscosity::Muller2003 { nu: 0.01 },
-            ..SphTerms::default()
-        };
+        let terms = sponge_terms(density);
         let mut sim = Simulation::new(Method::Sph(terms), s, RunConfig::default())?;
         let out = sim.run(0.5, 1_000_000, |_, _| {});
         assert!(out.is_completed(), "{out:?}");
