@@ -20,7 +20,10 @@
 //!   `tests/baselines/<id>.<P>.csv` (see [`crate::study::baseline`]); without ids, every study
 //!   with `[[baselines]]` entries or a baseline file;
 //! - `esph baseline accept [id…] [--profile P]` promotes pending `.new` files (without ids:
-//!   every pending file of the profile).
+//!   every pending file of the profile);
+//! - `esph baseline ensemble [id…] [--profile P] [--members N] [--reports DIR] [--jobs J]`
+//!   runs each study as N ensemble members ([`crate::harness::ensemble`]) and writes a
+//!   pending file with the mean and spread of every metric gated by spread.
 //!
 //! Every command but `bench` reads the project root: `--root DIR`, else the nearest of the
 //! working directory and its ancestors with a `studies/` folder (never the directory the
@@ -51,6 +54,7 @@ use crate::report::index::write_index;
 use crate::report::{fmt_num, fmt_sig};
 use crate::studies;
 use crate::study::baseline::{self, BASELINE_DIR, PendingFile, Status, StudyDiff};
+use crate::study::baseline_series;
 use crate::study::budget::{Budget, Estimate, fmt_bytes, parse_bytes};
 use crate::study::cache::{CacheMode, CaseKey, cache_dir, case_keys, parse_case_id};
 use crate::study::overrides::Override;
@@ -169,6 +173,27 @@ pub enum BaselineCommand {
         /// Reports directory.
         #[arg(long, default_value = "reports")]
         reports: PathBuf,
+    },
+    /// Measure the spread of every metric a study gates by an ensemble (`spread_factor`):
+    /// run the study as members 0 … N−1 (`--set ensemble_member=m`, each report in
+    /// `<reports>/ensemble/member-<m>/`, the cases cached in `<reports>/.cache/`, so member 0
+    /// reuses `esph run`'s) and write `<file>.new` with each such metric's mean, sample
+    /// standard deviation and count (refused when `CI` is set).
+    Ensemble {
+        /// Study ids (default: every study with a `spread_factor` entry).
+        studies: Vec<String>,
+        /// Profile of the baseline.
+        #[arg(long, default_value = "quick")]
+        profile: String,
+        /// Ensemble size, member 0 (the run as specified) included.
+        #[arg(long, default_value_t = 6)]
+        members: u64,
+        /// Reports directory (its case cache is shared with `esph run`).
+        #[arg(long, default_value = "reports")]
+        reports: PathBuf,
+        /// Worker threads (default: one per core).
+        #[arg(long)]
+        jobs: Option<usize>,
     },
     /// Promote pending `<file>.new` baselines (refused when `CI` is set).
     Accept {
@@ -939,6 +964,184 @@ fn baseline_diff(project: &Path, ids: &[String], profile: &str, reports: &Path) 
     }
 }
 
+/// The studies `esph baseline ensemble` measures: `ids`, each of which must gate a metric by
+/// spread, or (no ids) every registered study that does.
+fn ensemble_specs(project: &Path, ids: &[String]) -> Result<Vec<StudySpec>, String> {
+    let candidates = if ids.is_empty() {
+        studies::registry().to_vec()
+    } else {
+        find_studies(ids, false)?
+    };
+    let mut specs = Vec::new();
+    for s in candidates {
+        let spec = load_spec(project, s.id()).map_err(|e| e.to_string())?;
+        if spec.baselines.iter().any(|b| b.spread_factor.is_some())
+            || !spec.series_baselines.is_empty()
+        {
+            specs.push(spec);
+        } else if !ids.is_empty() {
+            return Err(format!(
+                "{}: no [[baselines]] entry has a spread_factor and there are no \
+                 [[series_baselines]]: nothing to measure by ensemble",
+                spec.file.display()
+            ));
+        }
+    }
+    Ok(specs)
+}
+
+/// Runs member `m` of one study (validated like `esph run --set ensemble_member=m`) and
+/// returns its metrics and report directory.
+fn run_member(
+    project: &Path,
+    id: &str,
+    profile: &str,
+    m: u64,
+    reports: &Path,
+) -> Result<(Vec<crate::study::Metric>, PathBuf), (u8, String)> {
+    let set = [Override::parse(&format!("ensemble_member={m}")).map_err(|e| (2, e))?];
+    let out = reports.join("ensemble").join(format!("member-{m}"));
+    let ids = [id.to_string()];
+    let budget = Budget::for_machine(rayon::current_num_threads());
+    let request = RunRequest {
+        root: project,
+        ids: &ids,
+        profile,
+        overrides: &set,
+        surface: false,
+        out: Some(&out),
+        budget,
+    };
+    let plan = validate_run(&request).map_err(|p| (2, p.to_string()))?;
+    let options = RunOptions {
+        budget,
+        cache: CacheMode::Reuse(cache_dir(reports)),
+        ..RunOptions::new(project)
+    };
+    let p = &plan.studies[0];
+    let bar = progress_bar();
+    let r = run_study(p.study, &p.spec, &out, &bar, &options).map_err(|e| {
+        bar.abandon();
+        (1, format!("{id} member {m}: {e}"))
+    })?;
+    println!(
+        "{id} member {m}: {} of {} cases cached ({:.1} s)",
+        r.cached, r.cases, r.wall_s
+    );
+    let file = r.dir.join("metrics.csv");
+    let metrics = crate::report::csv_out::read_metrics(&file)
+        .map_err(|e| (1, format!("{}: {e}", file.display())))?;
+    Ok((metrics, r.dir))
+}
+
+fn baseline_ensemble(
+    project: &Path,
+    ids: &[String],
+    profile: &str,
+    members: u64,
+    reports: &Path,
+    jobs: Option<usize>,
+) -> ExitCode {
+    let fail = |code: u8, m: String| {
+        eprintln!("error: {m}");
+        ExitCode::from(code)
+    };
+    if baseline::in_ci() {
+        return fail(
+            2,
+            "the CI environment variable is set: `baseline ensemble` writes nothing in CI".into(),
+        );
+    }
+    let max = crate::harness::ensemble::MAX_MEMBER as u64 + 1;
+    if !(baseline::MIN_MEMBERS..=max).contains(&members) {
+        return fail(
+            2,
+            format!(
+                "--members {members}: an ensemble has {} to {max} members",
+                baseline::MIN_MEMBERS
+            ),
+        );
+    }
+    let threads = match thread_count(jobs, false) {
+        Ok(t) => t,
+        Err(e) => return fail(2, e),
+    };
+    let specs = match ensemble_specs(project, ids) {
+        Ok(s) => s,
+        Err(e) => return fail(2, e),
+    };
+    let pool = match rayon::ThreadPoolBuilder::new().num_threads(threads).build() {
+        Ok(p) => p,
+        Err(e) => return fail(1, format!("cannot start {threads} worker threads: {e}")),
+    };
+    let dir = project.join(BASELINE_DIR);
+    for spec in &specs {
+        let mut per_member = Vec::new();
+        let mut member_dirs = Vec::new();
+        for m in 0..members {
+            match pool.install(|| run_member(project, &spec.id, profile, m, reports)) {
+                Ok((metrics, report)) => {
+                    per_member.push(metrics);
+                    member_dirs.push(report);
+                }
+                Err((code, e)) => return fail(code, e),
+            }
+        }
+        let measured =
+            baseline::ensemble_rows(&spec.baselines, &per_member).and_then(|mut rows| {
+                let (curves, curve_rows) =
+                    baseline_series::ensemble_curves(&spec.series_baselines, &member_dirs)?;
+                rows.extend(curve_rows);
+                Ok((rows, curves))
+            });
+        let (rows, curves) = match measured {
+            Ok(r) => r,
+            Err(e) => return fail(1, format!("{}: {e}", spec.id)),
+        };
+        let pending = baseline::pending_path(&baseline::baseline_path(&dir, &spec.id, profile));
+        if let Err(e) = baseline::write_baseline(&pending, &rows) {
+            return fail(1, e);
+        }
+        if !curves.is_empty() {
+            let file =
+                baseline::pending_path(&baseline_series::curves_path(&dir, &spec.id, profile));
+            if let Err(e) = baseline_series::write_curves(&file, &curves) {
+                return fail(1, e);
+            }
+            println!(
+                "  wrote {} ({} curves)",
+                shown(project, &file),
+                curves.len()
+            );
+        }
+        println!("{} [{profile}], {members} members:", spec.id);
+        for r in rows.iter().filter(|r| r.is_ensemble()) {
+            let measured = if r.metric.starts_with("curve.") {
+                format!("RMS distance from member 0 {}", fmt_sig(r.spread, 2))
+            } else {
+                format!(
+                    "{} ± {} (relative {})",
+                    fmt_sig(r.value, 6),
+                    fmt_sig(r.spread, 2),
+                    fmt_sig(r.spread / r.value.abs(), 2)
+                )
+            };
+            println!(
+                "  {} [{}]: {measured}, tolerance {}",
+                r.metric,
+                r.case,
+                fmt_sig(r.tolerance(), 2)
+            );
+        }
+        println!(
+            "  wrote {}: review it, then `esph baseline accept {} --profile {profile}`",
+            shown(project, &pending),
+            spec.id
+        );
+    }
+    ExitCode::SUCCESS
+}
+
 fn baseline_accept(project: &Path, ids: &[String], profile: &str) -> ExitCode {
     let dir = project.join(BASELINE_DIR);
     if let Err(e) = find_studies(ids, false) {
@@ -1090,6 +1293,13 @@ pub fn main_with(cli: Cli) -> ExitCode {
             BaselineCommand::Accept { studies, profile } => {
                 baseline_accept(&root, &studies, &profile)
             }
+            BaselineCommand::Ensemble {
+                studies,
+                profile,
+                members,
+                reports,
+                jobs,
+            } => baseline_ensemble(&root, &studies, &profile, members, &reports, jobs),
         },
         Command::Run(args) => run(&root, &args),
     }

@@ -269,6 +269,7 @@ impl MethodEntry {
             step: self.step,
             integrator: self.integrator,
             stretch: self.stretch,
+            ensemble_member: 0,
         })
     }
 }
@@ -290,6 +291,10 @@ pub struct ResolvedMethod {
     pub integrator: Integrator,
     /// The gain rule, when the gain was derived.
     pub stretch: Option<StretchRule>,
+    /// The case's ensemble member ([`super::ensemble`]; 0: the case as specified). Not a
+    /// property of the method: it rides here because every flow run receives its resolved
+    /// method, and [`super::FlowRun::new`] applies it to the scene.
+    pub ensemble_member: u64,
 }
 
 impl ResolvedMethod {

@@ -25,6 +25,7 @@
 //! [`WallPressure`], [`estimate`], [`method_key`].
 
 pub mod bins;
+pub mod ensemble;
 pub mod method;
 pub mod probes;
 pub mod run;
@@ -49,6 +50,7 @@ pub fn decode<T: DeserializeOwned>(case: &Case) -> Result<(T, MethodEntry), Inpu
     let mut own = case.clone();
     let id = own.params.remove("method");
     let listed = own.params.remove("methods");
+    ensemble::take(&mut own.params).map_err(|m| case.invalid(ensemble::KEY, m))?;
     let params: T = own.decode()?;
     let Some(Value::Table(listed)) = listed else {
         return Err(case.invalid(
@@ -124,16 +126,21 @@ impl<P> FlowCase<P> {
     }
 }
 
-/// Completes `entry` with the study's physics at spacing `dx` (errors name the entry's key).
+/// Completes `entry` with the study's physics at spacing `dx` (errors name the entry's key),
+/// for the case's ensemble member ([`ensemble`]).
 pub fn resolve<const D: usize>(
     case: &Case,
     entry: &MethodEntry,
     physics: &Physics,
     dx: f64,
 ) -> Result<ResolvedMethod, InputError> {
-    entry
+    let mut method = entry
         .resolve::<D>(physics, dx)
-        .map_err(|m| case.invalid(&format!("methods.{}", entry.id), m))
+        .map_err(|m| case.invalid(&format!("methods.{}", entry.id), m))?;
+    if let Some(v) = case.params.get(ensemble::KEY) {
+        method.ensemble_member = ensemble::member(v).map_err(|m| case.invalid(ensemble::KEY, m))?;
+    }
+    Ok(method)
 }
 
 /// The name of a case's method in tables and derived labels: the id, then for each swept

@@ -92,12 +92,13 @@ impl<const D: usize> FlowRun<D> {
     pub fn new(
         label: &str,
         method: &ResolvedMethod,
-        scene: Scene<D>,
+        mut scene: Scene<D>,
         base: RunConfig,
         t_end: f64,
         progress: &Progress,
     ) -> Result<Self, CaseError> {
         let err = |m: String| CaseError::new(label, m);
+        super::ensemble::perturb(&mut scene, method.ensemble_member);
         let sim = Simulation::new(method.method, scene, method.run_config(base))
             .map_err(|e| err(e.to_string()))?;
         let vtk = match progress.vtk() {

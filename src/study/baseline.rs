@@ -11,7 +11,8 @@
 //!   [[baselines]]
 //!   metric = "l2.corrected.sincos"          # `*` wildcards allowed
 //!   cases = "group=convergence"             # `key=glob;…` selector (empty: every case)
-//!   direction = "lower"                     # lower | higher: which way is better
+//!   direction = "lower"                     # lower | higher | neither: which way is better
+//!   spread_factor = 6.0                     # optional: tolerance ≥ 6 × the ensemble spread
 //!   abs_tol = 1e-15                         # |value − baseline| ≤ max(abs_tol, rel_tol·|baseline|)
 //!   rel_tol = 1e-9
 //!   why = "…"                               # why this metric, why these tolerances
@@ -21,11 +22,31 @@
 //!   run is an error (a typo must not silently gate nothing); the wall-clock timings (`wall_s`,
 //!   the per-pass `pass_wall_s.<pass>`) cannot be selected (they are not deterministic).
 //! - **The accepted numbers**: `tests/baselines/<id>.<profile>.csv` with header
-//!   `case,metric,value,abs_tol,rel_tol`, written only by `esph baseline accept`. Only the
-//!   values are read as the contract: the tolerances and the list of gated metrics are the
-//!   spec's (reviewed with the study), so an edited CSV (a tolerance set to `inf`, a deleted
-//!   row or file) cannot loosen the gate. The file's tolerance columns record what was
-//!   accepted; when they differ from the spec's, a pending file is due and the diff says so.
+//!   `case,metric,value,abs_tol,rel_tol,spread_factor,spread,members`, written only by
+//!   `esph baseline accept`. Only the measurements (value, and for an ensemble its spread
+//!   and size) are read as the contract: the tolerances and the list of gated metrics are
+//!   the spec's (reviewed with the study), so an edited CSV (a tolerance set to `inf`, a
+//!   deleted row or file) cannot loosen the gate. The file's tolerance columns record what
+//!   was accepted; when they differ from the spec's, a pending file is due and the diff says
+//!   so. A spread is a measurement like a value: a hand-edited one shows in review as any
+//!   edited value does.
+//!
+//! # Ensembles: the statistical gate of chaotic flows
+//!
+//! A deterministic metric (a lattice sum, a damped flow's error) is gated at `rel_tol` ~1e-9
+//! to 1e-6. A chaotic flow's metric (a dam-break front, a wake's Strouhal number) moves by
+//! far more when the last bits of one `exp` differ between CPUs, because the flow amplifies
+//! them. Its entry gives `spread_factor = k`, and the baseline stores, instead of one run's
+//! value, the mean and sample standard deviation s of an **ensemble**: the study run as
+//! members 0 … n−1 ([`crate::harness::ensemble`]: member m > 0 starts with the fluid
+//! displaced by ±1e-8·Δx, seeded with m; `esph baseline ensemble`, [`ensemble_rows`]). The
+//! tolerance is `max(abs_tol, rel_tol·|mean|, k·s)`. On the machine that measured it the run
+//! is member 0 and so within the ensemble by construction; on another CPU it is a fresh
+//! draw, which falls outside k·s with probability 2·P(T_{n−1} > k/√(1 + 1/n)) for normal
+//! scatter (k = 6, n = 6: 3e-3). A change of the method that moves the metric by more than
+//! k·s regresses; one that does not could not be told from a CPU change. Such a row is
+//! accepted only from an ensemble of at least [`MIN_MEMBERS`] runs: a changed value from
+//! one `baseline diff` run is proposed with `members = 1`, which [`accept_all`] refuses.
 //!
 //! # Verdicts
 //!
@@ -45,11 +66,12 @@
 //! Entry points: [`BaselineSpec`], [`diff_study`], [`accept_all`], [`compare`], [`Status`],
 //! [`in_ci`].
 
+use super::baseline_series::{current_distances, curves_path, read_curves};
 use super::check::{case_matches, glob};
 use super::spec::StudySpec;
 use super::{InputError, Metric};
 use crate::report::csv_out::{read_metrics, read_provenance};
-use crate::report::fmt_num;
+use crate::report::{fmt_num, fmt_sig};
 use serde::{Deserialize, Serialize};
 use std::collections::{HashMap, HashSet};
 use std::fmt;
@@ -59,7 +81,20 @@ use std::path::{Path, PathBuf};
 pub const BASELINE_DIR: &str = "tests/baselines";
 
 /// The header of a baseline file.
-pub const HEADER: [&str; 5] = ["case", "metric", "value", "abs_tol", "rel_tol"];
+pub const HEADER: [&str; 8] = [
+    "case",
+    "metric",
+    "value",
+    "abs_tol",
+    "rel_tol",
+    "spread_factor",
+    "spread",
+    "members",
+];
+
+/// The fewest members an ensemble-gated row may be accepted from: with two the sample
+/// spread is one difference, too noisy to scale a tolerance by.
+pub const MIN_MEMBERS: u64 = 3;
 
 /// Which way a metric gets better.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -69,6 +104,9 @@ pub enum Direction {
     Lower,
     /// Larger is better (convergence orders).
     Higher,
+    /// No better side (a ratio whose ideal is 1, a time of impact): any move outside the
+    /// tolerance is a regression.
+    Neither,
 }
 
 /// One `[[baselines]]` entry of a study file.
@@ -86,6 +124,11 @@ pub struct BaselineSpec {
     pub abs_tol: f64,
     /// Tolerance relative to the accepted value.
     pub rel_tol: f64,
+    /// For metrics that scatter under round-off (chaotic flows): the tolerance is also at
+    /// least this multiple of the spread of an ensemble of perturbed runs, which the file
+    /// records (`esph baseline ensemble`, [`ensemble_rows`]). Absent: a deterministic metric.
+    #[serde(default)]
+    pub spread_factor: Option<f64>,
     /// Why this metric is gated and why these tolerances.
     pub why: String,
 }
@@ -97,6 +140,13 @@ impl BaselineSpec {
             if !t.is_finite() || t < 0.0 {
                 return Err(format!("`{name}` = {t} must be finite and ≥ 0"));
             }
+        }
+        if let Some(k) = self.spread_factor
+            && !(k.is_finite() && k > 0.0 && k <= 100.0)
+        {
+            return Err(format!(
+                "`spread_factor` = {k} must be in (0, 100]: the tolerance in ensemble spreads"
+            ));
         }
         if let Some(timing) = ["wall_s", "pass_wall_s.forces"]
             .into_iter()
@@ -128,12 +178,25 @@ pub struct BaselineRow {
     pub abs_tol: f64,
     /// Relative tolerance.
     pub rel_tol: f64,
+    /// Tolerance in ensemble spreads (0: a deterministic metric).
+    pub spread_factor: f64,
+    /// The ensemble's sample standard deviation (0 for a single run).
+    pub spread: f64,
+    /// How many runs the value and spread come from (1: a single run).
+    pub members: u64,
 }
 
 impl BaselineRow {
-    /// `max(abs_tol, rel_tol·|value|)`.
+    /// `max(abs_tol, rel_tol·|value|, spread_factor·spread)`.
     pub fn tolerance(&self) -> f64 {
-        self.abs_tol.max(self.rel_tol * self.value.abs())
+        self.abs_tol
+            .max(self.rel_tol * self.value.abs())
+            .max(self.spread_factor * self.spread)
+    }
+
+    /// Whether the spec gates this row by an ensemble's spread.
+    pub fn is_ensemble(&self) -> bool {
+        self.spread_factor > 0.0
     }
 }
 
@@ -164,41 +227,59 @@ pub fn ci_value_is_true(value: Option<&str>) -> bool {
     }
 }
 
+/// A CSV reader of `path` whose header must be `header` (the baseline and curves files).
+pub fn open_with_header(
+    path: &Path,
+    header: &[&str],
+) -> Result<csv::Reader<std::fs::File>, InputError> {
+    let err = |m: String| InputError::file(path, m);
+    let mut r = csv::Reader::from_path(path).map_err(|e| err(e.to_string()))?;
+    let headers = r.headers().map_err(|e| err(e.to_string()))?.clone();
+    if headers.iter().collect::<Vec<_>>() != header {
+        return Err(err(format!(
+            "header is `{}`, expected `{}`",
+            headers.iter().collect::<Vec<_>>().join(","),
+            header.join(",")
+        )));
+    }
+    Ok(r)
+}
+
 /// Reads a baseline file; a missing file is an empty baseline.
 pub fn read_baseline(path: &Path) -> Result<Vec<BaselineRow>, InputError> {
     if !path.exists() {
         return Ok(Vec::new());
     }
     let err = |m: String| InputError::file(path, m);
-    let mut r = csv::Reader::from_path(path).map_err(|e| err(e.to_string()))?;
-    let headers = r.headers().map_err(|e| err(e.to_string()))?.clone();
-    if headers.iter().collect::<Vec<_>>() != HEADER {
-        return Err(err(format!(
-            "header is `{}`, expected `{}`",
-            headers.iter().collect::<Vec<_>>().join(","),
-            HEADER.join(",")
-        )));
-    }
+    let mut r = open_with_header(path, &HEADER)?;
     let mut rows = Vec::new();
     let mut seen = HashSet::new();
     for (i, rec) in r.records().enumerate() {
         let line = i + 2;
         let rec = rec.map_err(|e| err(format!("line {line}: {e}")))?;
-        let num = |col: usize| {
-            rec[col].parse::<f64>().map_err(|e| {
-                err(format!(
-                    "line {line}: `{}` = `{}`: {e}",
-                    HEADER[col], &rec[col]
-                ))
-            })
+        let bad = |col: usize, e: String| {
+            err(format!(
+                "line {line}: `{}` = `{}`: {e}",
+                HEADER[col], &rec[col]
+            ))
         };
+        let num = |col: usize| rec[col].parse::<f64>().map_err(|e| bad(col, e.to_string()));
         let row = BaselineRow {
             case: rec[0].to_string(),
             metric: rec[1].to_string(),
             value: num(2)?,
             abs_tol: num(3)?,
             rel_tol: num(4)?,
+            spread_factor: num(5)?,
+            spread: num(6)?,
+            members: rec[7].parse::<u64>().map_err(|e| bad(7, e.to_string()))?,
         };
+        if !(row.spread.is_finite() && row.spread >= 0.0) || row.members == 0 {
+            return Err(bad(
+                6,
+                "the spread must be finite and ≥ 0, and members ≥ 1".into(),
+            ));
+        }
         if !seen.insert((row.case.clone(), row.metric.clone())) {
             return Err(err(format!(
                 "line {line}: ({}, {}) appears twice",
@@ -226,6 +307,9 @@ pub fn write_baseline(path: &Path, rows: &[BaselineRow]) -> Result<(), String> {
             &fmt_num(r.value),
             &fmt_num(r.abs_tol),
             &fmt_num(r.rel_tol),
+            &fmt_num(r.spread_factor),
+            &fmt_num(r.spread),
+            &r.members.to_string(),
         ])
         .map_err(e)?;
     }
@@ -266,6 +350,9 @@ pub fn select(
                     value: m.value,
                     abs_tol: s.abs_tol,
                     rel_tol: s.rel_tol,
+                    spread_factor: s.spread_factor.unwrap_or(0.0),
+                    spread: 0.0,
+                    members: 1,
                 },
                 direction: s.direction,
             });
@@ -381,6 +468,7 @@ fn verdict(b: f64, v: f64, tol: f64, dir: Direction) -> Status {
             let better = match dir {
                 Direction::Lower => v < b,
                 Direction::Higher => v > b,
+                Direction::Neither => false,
             };
             if better {
                 Status::Improved
@@ -389,6 +477,90 @@ fn verdict(b: f64, v: f64, tol: f64, dir: Direction) -> Status {
             }
         }
     }
+}
+
+/// The accepted row `b` (its value and ensemble) under the spec's tolerances of `current`.
+fn accepted_under_spec(b: &BaselineRow, current: &BaselineRow) -> BaselineRow {
+    BaselineRow {
+        value: b.value,
+        spread: b.spread,
+        members: b.members,
+        ..current.clone()
+    }
+}
+
+/// The rows an ensemble of runs of one study proposes (`esph baseline ensemble`):
+/// `members[m]` holds member m's metrics ([`crate::harness::ensemble`]; member 0 is the run
+/// as specified). A row the spec gates by spread (`spread_factor`) gets the members' mean
+/// as its value, their sample standard deviation as its spread and their count; any other
+/// row takes member 0's value, as `esph baseline diff` would propose it. Every member must
+/// produce every selected metric, and a metric that is NaN (an unstable case) in some
+/// members but not in all cannot be gated: both are errors naming the metric.
+pub fn ensemble_rows(
+    specs: &[BaselineSpec],
+    members: &[Vec<Metric>],
+) -> Result<Vec<BaselineRow>, String> {
+    let n = members.len();
+    if (n as u64) < MIN_MEMBERS {
+        return Err(format!(
+            "{n} members: an ensemble needs at least {MIN_MEMBERS}"
+        ));
+    }
+    let chosen: Vec<Vec<Selected>> = members
+        .iter()
+        .enumerate()
+        .map(|(m, metrics)| {
+            select(specs, metrics).map_err(|(i, e)| format!("member {m}: baselines[{i}] {e}"))
+        })
+        .collect::<Result<_, _>>()?;
+    let index: Vec<HashMap<(&str, &str), f64>> = chosen
+        .iter()
+        .map(|sel| {
+            sel.iter()
+                .map(|s| ((s.row.case.as_str(), s.row.metric.as_str()), s.row.value))
+                .collect()
+        })
+        .collect();
+    let mut rows = Vec::new();
+    for s in &chosen[0] {
+        let key = (s.row.case.as_str(), s.row.metric.as_str());
+        let mut row = s.row.clone();
+        if row.is_ensemble() {
+            let values: Vec<f64> = index
+                .iter()
+                .enumerate()
+                .map(|(m, ix)| {
+                    ix.get(&key).copied().ok_or_else(|| {
+                        format!(
+                            "member {m} does not produce {} [{}], member 0 does (a case \
+                             that fails in some members only, say): a metric the \
+                             perturbation decides cannot be gated",
+                            key.1, key.0
+                        )
+                    })
+                })
+                .collect::<Result<_, _>>()?;
+            let nan = values.iter().filter(|v| v.is_nan()).count();
+            if nan == n {
+                row.value = f64::NAN;
+                row.spread = 0.0;
+            } else if nan > 0 {
+                return Err(format!(
+                    "{} [{}] is NaN in {nan} of {n} members (an unstable case in some, not \
+                     all): a metric the perturbation decides cannot be gated",
+                    key.1, key.0
+                ));
+            } else {
+                let mean = values.iter().sum::<f64>() / n as f64;
+                let var = values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1) as f64;
+                row.value = mean;
+                row.spread = var.sqrt();
+            }
+            row.members = n as u64;
+        }
+        rows.push(row);
+    }
+    Ok(rows)
 }
 
 /// Compares the selected metrics of a run with the accepted rows. `metrics` (every metric of
@@ -429,14 +601,39 @@ pub fn compare(baseline: &[BaselineRow], selected: &[Selected], metrics: &[Metri
                 });
             }
             Some(s) => {
-                let spec_row = BaselineRow {
-                    value: b.value,
-                    ..s.row.clone()
-                };
-                let tol = spec_row.tolerance();
+                let tol = accepted_under_spec(b, &s.row).tolerance();
                 let status = verdict(b.value, s.row.value, tol, s.direction);
-                let retuned = s.row.abs_tol != b.abs_tol || s.row.rel_tol != b.rel_tol;
+                let retuned = s.row.abs_tol != b.abs_tol
+                    || s.row.rel_tol != b.rel_tol
+                    || s.row.spread_factor != b.spread_factor;
                 pending |= status != Status::Unchanged || retuned;
+                let mut notes = Vec::new();
+                if s.row.is_ensemble() {
+                    notes.push(format!(
+                        "ensemble of {}: spread {}, tolerance {}× spread",
+                        b.members,
+                        fmt_sig(b.spread, 2),
+                        fmt_num(s.row.spread_factor)
+                    ));
+                }
+                if retuned {
+                    notes.push(format!(
+                        "compared with the spec's tolerances abs {} rel {} spread_factor {}; the file records abs {} rel {} spread_factor {}",
+                        fmt_num(s.row.abs_tol),
+                        fmt_num(s.row.rel_tol),
+                        fmt_num(s.row.spread_factor),
+                        fmt_num(b.abs_tol),
+                        fmt_num(b.rel_tol),
+                        fmt_num(b.spread_factor)
+                    ));
+                }
+                if s.row.is_ensemble() && status != Status::Unchanged {
+                    notes.push(
+                        "an ensemble-gated value is accepted only from a new ensemble \
+                         (`esph baseline ensemble`)"
+                            .into(),
+                    );
+                }
                 rows.push(DiffRow {
                     case: b.case.clone(),
                     metric: b.metric.clone(),
@@ -444,15 +641,7 @@ pub fn compare(baseline: &[BaselineRow], selected: &[Selected], metrics: &[Metri
                     baseline: Some(b.value),
                     current: Some(s.row.value),
                     tolerance: Some(tol),
-                    note: retuned.then(|| {
-                        format!(
-                            "compared with the spec's tolerances abs {} rel {}; the file records abs {} rel {}",
-                            fmt_num(s.row.abs_tol),
-                            fmt_num(s.row.rel_tol),
-                            fmt_num(b.abs_tol),
-                            fmt_num(b.rel_tol)
-                        )
-                    }),
+                    note: (!notes.is_empty()).then(|| notes.join("; ")),
                 });
             }
         }
@@ -463,13 +652,10 @@ pub fn compare(baseline: &[BaselineRow], selected: &[Selected], metrics: &[Metri
         let mut row = s.row.clone();
         match accepted.get(&key) {
             Some(b) => {
-                let tol = BaselineRow {
-                    value: b.value,
-                    ..s.row.clone()
-                }
-                .tolerance();
-                if verdict(b.value, s.row.value, tol, s.direction) == Status::Unchanged {
-                    row.value = b.value;
+                let kept = accepted_under_spec(b, &s.row);
+                if verdict(b.value, s.row.value, kept.tolerance(), s.direction) == Status::Unchanged
+                {
+                    row = kept;
                 }
             }
             None => {
@@ -595,9 +781,23 @@ pub fn diff_study(
             ),
         ));
     }
-    let metrics = read_metrics(&metrics_file).map_err(|e| InputError::file(&metrics_file, e))?;
-    let selected = select(&spec.baselines, &metrics)
-        .map_err(|(i, m)| InputError::key(&spec.file, format!("baselines[{i}]"), m))?;
+    let mut metrics =
+        read_metrics(&metrics_file).map_err(|e| InputError::file(&metrics_file, e))?;
+    let curves_file = curves_path(baselines, &spec.id, profile);
+    let curves = read_curves(&curves_file)?;
+    metrics.extend(
+        current_distances(&spec.series_baselines, &dir, &curves)
+            .map_err(|e| InputError::file(&curves_file, e))?,
+    );
+    let mut gates = spec.baselines.clone();
+    gates.extend(spec.series_baselines.iter().map(|s| s.as_baseline()));
+    let selected = select(&gates, &metrics).map_err(|(i, m)| {
+        let key = match i.checked_sub(spec.baselines.len()) {
+            None => format!("baselines[{i}]"),
+            Some(j) => format!("series_baselines[{j}]"),
+        };
+        InputError::key(&spec.file, key, m)
+    })?;
     let baseline_file = baseline_path(baselines, &spec.id, profile);
     let accepted = read_baseline(&baseline_file)?;
     let diff = compare(&accepted, &selected, &metrics);
@@ -652,12 +852,46 @@ pub fn accept_all(
             ));
             continue;
         }
-        if let Err(e) = read_baseline(&pending) {
-            problems.push(e.to_string());
-            continue;
+        match read_baseline(&pending) {
+            Err(e) => {
+                problems.push(e.to_string());
+                continue;
+            }
+            Ok(rows) => {
+                let single: Vec<String> = rows
+                    .iter()
+                    .filter(|r| r.is_ensemble() && r.members < MIN_MEMBERS)
+                    .map(|r| format!("{} [{}]", r.metric, r.case))
+                    .collect();
+                if !single.is_empty() {
+                    problems.push(format!(
+                        "{}: {} gated by an ensemble's spread but measured by fewer than \
+                         {MIN_MEMBERS} runs ({}); `esph baseline ensemble {study} --profile \
+                         {profile}` measures them",
+                        pending.display(),
+                        if single.len() == 1 {
+                            "a row is"
+                        } else {
+                            "rows are"
+                        },
+                        single.join(", ")
+                    ));
+                    continue;
+                }
+            }
         }
         let previous = std::fs::read(&target).ok();
         moves.push((pending, target, previous));
+        let curves = curves_path(baselines, study, profile);
+        let curves_pending = pending_path(&curves);
+        if curves_pending.is_file() {
+            if let Err(e) = read_curves(&curves_pending) {
+                problems.push(e.to_string());
+                continue;
+            }
+            let previous = std::fs::read(&curves).ok();
+            moves.push((curves_pending, curves, previous));
+        }
     }
     if !problems.is_empty() {
         return Err(format!("nothing accepted: {}", problems.join("; ")));
@@ -711,6 +945,9 @@ mod tests {
             value,
             abs_tol: 0.0,
             rel_tol: 1e-9,
+            spread_factor: 0.0,
+            spread: 0.0,
+            members: 1,
         }
     }
 
@@ -737,6 +974,9 @@ mod tests {
         assert_eq!(verdict(1.0, 0.9, 1e-9, Lower), Status::Improved);
         assert_eq!(verdict(2.0, 2.1, 1e-9, Higher), Status::Improved);
         assert_eq!(verdict(2.0, 1.9, 1e-9, Higher), Status::Regressed);
+        assert_eq!(verdict(2.0, 1.9, 1e-9, Neither), Status::Regressed);
+        assert_eq!(verdict(2.0, 2.1, 1e-9, Neither), Status::Regressed);
+        assert_eq!(verdict(2.0, 2.0, 1e-9, Neither), Status::Unchanged);
         assert_eq!(verdict(1.0, f64::NAN, 1e-9, Lower), Status::Regressed);
         assert_eq!(verdict(f64::NAN, f64::NAN, 1e-9, Lower), Status::Unchanged);
     }
@@ -811,6 +1051,7 @@ mod tests {
             direction: Direction::Lower,
             abs_tol: 0.0,
             rel_tol: 1e-9,
+            spread_factor: None,
             why: "w".into(),
         };
         let metrics = vec![m("group=a;x=1", "err", 1.0), m("group=b;x=1", "err", 2.0)];
@@ -844,6 +1085,127 @@ mod tests {
         let d = compare(&[], &[sel("c", "err", 1.0, Direction::Lower)], &[]);
         assert_eq!(d.rows[0].status, Status::New);
         assert!(d.failed(), "a gated metric without an accepted value fails");
+    }
+
+    fn spread_spec(metric: &str, k: Option<f64>) -> BaselineSpec {
+        BaselineSpec {
+            metric: metric.into(),
+            cases: String::new(),
+            direction: Direction::Lower,
+            abs_tol: 0.0,
+            rel_tol: 1e-9,
+            spread_factor: k,
+            why: "w".into(),
+        }
+    }
+
+    #[test]
+    fn an_ensemble_gives_mean_and_sample_spread_and_gates_by_a_multiple_of_it() {
+        let specs = [spread_spec("front", Some(4.0)), spread_spec("pairs", None)];
+        let members: Vec<Vec<Metric>> = [1.0, 2.0, 3.0]
+            .iter()
+            .map(|&v| vec![m("c", "front", v), m("c", "pairs", 10.0 * v)])
+            .collect();
+        let rows = ensemble_rows(&specs, &members).unwrap();
+        assert_eq!(rows.len(), 2);
+        let (front, pairs) = (&rows[0], &rows[1]);
+        assert_eq!((front.value, front.spread, front.members), (2.0, 1.0, 3));
+        assert_eq!(front.tolerance(), 4.0, "4 × the sample spread (n − 1 = 2)");
+        assert_eq!(
+            (pairs.value, pairs.spread, pairs.members),
+            (10.0, 0.0, 1),
+            "a deterministic row takes member 0's value"
+        );
+        let current = |v: f64| {
+            vec![Selected {
+                row: BaselineRow {
+                    value: v,
+                    spread_factor: 4.0,
+                    ..row("c", "front", v)
+                },
+                direction: Direction::Lower,
+            }]
+        };
+        let base = vec![front.clone()];
+        assert_eq!(
+            compare(&base, &current(5.9), &[]).rows[0].status,
+            Status::Unchanged
+        );
+        let d = compare(&base, &current(6.1), &[]);
+        assert_eq!(d.rows[0].status, Status::Regressed);
+        assert!(d.rows[0].note.as_deref().unwrap().contains("new ensemble"));
+        assert_eq!(
+            d.proposed[0].members, 1,
+            "a changed ensemble row is proposed from one run, which accept refuses"
+        );
+        let d = compare(&base, &current(2.5), &[]);
+        assert!(
+            !d.pending,
+            "an unchanged ensemble row keeps its centre and spread"
+        );
+        assert_eq!(d.proposed[0], *front);
+    }
+
+    #[test]
+    fn an_ensemble_refuses_too_few_members_and_metrics_some_members_lose() {
+        let specs = [spread_spec("front", Some(4.0))];
+        let two = vec![vec![m("c", "front", 1.0)]; 2];
+        assert!(
+            ensemble_rows(&specs, &two)
+                .unwrap_err()
+                .contains("at least 3")
+        );
+        let mixed = vec![
+            vec![m("c", "front", 1.0)],
+            vec![m("c", "front", f64::NAN)],
+            vec![m("c", "front", 1.0)],
+        ];
+        assert!(
+            ensemble_rows(&specs, &mixed)
+                .unwrap_err()
+                .contains("NaN in 1 of 3")
+        );
+        let all_nan = vec![vec![m("c", "front", f64::NAN)]; 3];
+        let r = ensemble_rows(&specs, &all_nan).unwrap();
+        assert!(r[0].value.is_nan() && r[0].spread == 0.0);
+        let lost = vec![
+            vec![m("c", "front", 1.0), m("d", "front", 1.0)],
+            vec![m("c", "front", 1.0)],
+            vec![m("c", "front", 1.0), m("d", "front", 1.0)],
+        ];
+        assert!(
+            ensemble_rows(&specs, &lost)
+                .unwrap_err()
+                .contains("member 1")
+        );
+        let mut bad = spread_spec("front", Some(0.0));
+        assert!(bad.validate().unwrap_err().contains("spread_factor"));
+        bad.spread_factor = Some(f64::INFINITY);
+        assert!(bad.validate().is_err());
+    }
+
+    #[test]
+    fn accept_refuses_ensemble_rows_from_one_run() {
+        let dir = std::env::temp_dir().join(format!("esph-accept-ens-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let target = baseline_path(&dir, "flow", "quick");
+        let one = BaselineRow {
+            spread_factor: 6.0,
+            ..row("c", "front", 1.0)
+        };
+        write_baseline(&pending_path(&target), std::slice::from_ref(&one)).unwrap();
+        let ids = vec!["flow".to_string()];
+        let e = accept_all(&dir, &ids, "quick", false).unwrap_err();
+        assert!(e.contains("esph baseline ensemble flow"), "{e}");
+        let measured = BaselineRow {
+            spread: 0.1,
+            members: 5,
+            ..one
+        };
+        write_baseline(&pending_path(&target), std::slice::from_ref(&measured)).unwrap();
+        accept_all(&dir, &ids, "quick", false).unwrap();
+        assert_eq!(read_baseline(&target).unwrap(), [measured]);
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 
     #[test]

@@ -77,10 +77,20 @@
 //! [[baselines]]               # regression gate, see baseline::BaselineSpec (optional)
 //! metric = "l2.corrected.sincos"
 //! cases = "group=convergence"
-//! direction = "lower"         # lower | higher is better
+//! direction = "lower"         # lower | higher | neither is better
 //! abs_tol = 1e-15
 //! rel_tol = 1e-9
+//! spread_factor = 6.0         # optional: a chaotic flow's metric, gated by 6 ensemble spreads
 //! why = "Why this metric is gated and why these tolerances."
+//!
+//! [[series_baselines]]        # a curve in the gate, see baseline_series (optional)
+//! series = "front"            # the report's series_front.csv, column y against x
+//! x = "T [1]"
+//! y = "Z [1]"
+//! max_shift = 0.05            # the alignment's largest time shift
+//! abs_tol = 1e-9
+//! spread_factor = 6.0
+//! why = "…"
 //! ```
 //!
 //! Every sweep group yields cases labelled `group=<g>;key=value;key=value` in the order the
@@ -91,6 +101,7 @@
 //! [`CaseOutput::method`] and is printed under "Methods as run".
 
 pub mod baseline;
+pub mod baseline_series;
 pub mod budget;
 pub mod cache;
 pub mod check;

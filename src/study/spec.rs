@@ -11,6 +11,7 @@
 //! Entry points: [`StudySpec`], [`ResolvedSpec`], [`Reference`], [`fnv1a`].
 
 use super::baseline::BaselineSpec;
+use super::baseline_series::SeriesBaselineSpec;
 use super::check::CheckSpec;
 use super::lines::{KeyLines, line_at};
 use super::overrides::{Override, conform, flatten, locate, lookup, set_leaf};
@@ -85,6 +86,8 @@ struct RawSpec {
     #[serde(default)]
     baselines: Vec<BaselineSpec>,
     #[serde(default)]
+    series_baselines: Vec<SeriesBaselineSpec>,
+    #[serde(default)]
     ranges: Table,
 }
 
@@ -113,6 +116,8 @@ pub struct StudySpec {
     pub checks: Vec<CheckSpec>,
     /// Metrics gated against `tests/baselines/` (see [`super::baseline`]).
     pub baselines: Vec<BaselineSpec>,
+    /// Curves gated against `tests/baselines/` (see [`super::baseline_series`]).
+    pub series_baselines: Vec<SeriesBaselineSpec>,
     /// Declared ranges of the numeric parameters (see [`super::ranges`]).
     pub ranges: Ranges,
     /// The line of each key in the file, for error messages.
@@ -203,6 +208,7 @@ impl StudySpec {
             references: raw.references,
             checks: raw.checks,
             baselines: raw.baselines,
+            series_baselines: raw.series_baselines,
             ranges,
             lines,
         };
@@ -252,6 +258,11 @@ impl StudySpec {
         for (i, b) in spec.baselines.iter().enumerate() {
             b.validate()
                 .map_err(|m| InputError::key(path, format!("baselines[{i}] ({})", b.metric), m))?;
+        }
+        for (i, b) in spec.series_baselines.iter().enumerate() {
+            b.validate().map_err(|m| {
+                InputError::key(path, format!("series_baselines[{i}] ({})", b.series), m)
+            })?;
         }
         for name in spec.profiles.keys() {
             spec.resolve(name, &[], Path::new("reference"))?;
@@ -382,12 +393,13 @@ impl ResolvedSpec {
 
 /// The sections of a spec file whose keys an error can be about (an error about a `--set`
 /// key names the key as typed, which is in no file).
-const SECTIONS: [&str; 8] = [
+const SECTIONS: [&str; 9] = [
     "parameters",
     "sweep",
     "profiles",
     "checks",
     "baselines",
+    "series_baselines",
     "references",
     "ranges",
     "methods",

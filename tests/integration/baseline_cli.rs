@@ -5,7 +5,9 @@
 //! gate cannot be fooled by editing its CSV (a tolerance set to `inf`, a deleted file), by
 //! `CI=false`, or by a bad pending file among good ones (`accept` is all or nothing). The
 //! simulation gate sees physics: Poiseuille's SPH-Morris with a 10 % wider kernel regresses
-//! every gated row it produces, while the unchanged run, on one thread, is `unchanged`.
+//! every gated row it produces, while the unchanged run, on one thread, is `unchanged`; and
+//! the statistical gate of a chaotic flow does too: the dam break's SPH with a 10 % larger
+//! artificial viscosity leaves the ensemble's tolerance on every gated row.
 
 use crate::project::{copy_dir, edit, esph_ci, root, scratch_project};
 use std::path::{Path, PathBuf};
@@ -226,7 +228,10 @@ fn an_edited_baseline_file_cannot_loosen_the_gate() {
             if l.starts_with("case,") {
                 l.to_string()
             } else {
-                format!("{},{},{},inf,inf", f[0], f[1], f[2])
+                format!(
+                    "{},{},{},inf,inf,{},{},{}",
+                    f[0], f[1], f[2], f[5], f[6], f[7]
+                )
             }
         })
         .collect();
@@ -282,7 +287,7 @@ fn accept_is_all_or_nothing() {
     let bad = d.join("tests/baselines/kernel-normalisation.quick.csv.new");
     std::fs::write(
         &bad,
-        "case,metric,value,abs_tol,rel_tol\nc,m,not-a-number,0,0\n",
+        "case,metric,value,abs_tol,rel_tol,spread_factor,spread,members\nc,m,not-a-number,0,0,0,0,1\n",
     )
     .unwrap();
     let o = esph(&d, false, &["baseline", "accept"]);
@@ -373,4 +378,106 @@ fn a_wider_kernel_regresses_the_poiseuille_gate() {
         assert_eq!(v.len(), 8, "{case}: {v:?}\n{}", text(&wider));
         assert!(v.iter().all(|(s, _)| s == "regressed"), "{case}: {v:?}");
     }
+}
+
+/// The statistical gate of a chaotic flow sees physics. In a scratch copy restricted to the
+/// dam break's classic SPH, without the checks (which read the other methods' cases; the
+/// gated rows of those are then `missing`, so the verdict of every row of the case asserted
+/// on is): at 20 particles per column width the run as accepted, on one thread where the
+/// ensemble ran on two, is `unchanged` on all 7 gated rows (front error, height error, impact
+/// time, impact pressure, energy loss, and the front and height curves); with the artificial
+/// viscosity α raised by 10 % (0.1 → 0.11) every one of them leaves its tolerance of 6
+/// ensemble spreads (the front error by ~100 spreads), those without a better side as
+/// `regressed`.
+#[test]
+fn a_ten_percent_viscosity_change_leaves_the_dam_break_ensemble() {
+    let d = scratch_project("baseline", "dam-break");
+    copy_dir(&root().join("tests/baselines"), &d.join("tests/baselines"));
+    let spec = d.join("studies/dam-break.toml");
+    edit(
+        &spec,
+        "sweep.modern = { method = [\"delta_plus_sph\", \"esph_delta_plus\"], resolution = [40.0] }\nskip = [\"terms\"]",
+        "sweep.convergence = { method = [\"sph\"] }\nskip = [\"terms\", \"modern\"]",
+    );
+    let t = std::fs::read_to_string(&spec).unwrap();
+    let (checks, gate) = (
+        t.find("[[checks]]").expect("checks"),
+        t.find("# Regression gate").expect("the gate's entries"),
+    );
+    assert!(checks < gate, "the checks come before the gate's entries");
+    std::fs::write(&spec, format!("{}{}", &t[..checks], &t[gate..])).unwrap();
+    let case = "group=convergence;method=sph;resolution=20";
+    let run_and_diff = |out: &str, jobs: &str| {
+        let o = esph(
+            &d,
+            false,
+            &["run", "dam-break", "--jobs", jobs, "--out", out],
+        );
+        assert!(o.status.code().is_some(), "{}", text(&o));
+        let o = esph(
+            &d,
+            true,
+            &["baseline", "diff", "dam-break", "--reports", out],
+        );
+        assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+        let v = verdicts_of(&o, case);
+        assert_eq!(v.len(), 7, "{v:?}\n{}", text(&o));
+        v
+    };
+    let same = run_and_diff("same", "1");
+    assert!(same.iter().all(|(s, _)| s == "unchanged"), "{same:?}");
+    let lib = d.join("studies/methods.toml");
+    let t = std::fs::read_to_string(&lib).unwrap();
+    let at = t.find("[sph]").expect("an sph entry");
+    let (head, tail) = t.split_at(at);
+    let tail = tail.replacen(
+        "viscosity = { kind = \"monaghan1992\", alpha = 0.1 }",
+        "viscosity = { kind = \"monaghan1992\", alpha = 0.11 }",
+        1,
+    );
+    assert_ne!(tail, t[at..], "sph has α = 0.1");
+    std::fs::write(&lib, format!("{head}{tail}")).unwrap();
+    let viscous = run_and_diff("viscous", "2");
+    assert!(
+        viscous
+            .iter()
+            .all(|(s, _)| s == "regressed" || s == "improved"),
+        "{viscous:?}"
+    );
+    for metric in [
+        "impact_t.far_wall",
+        "p_peak.far_wall",
+        "energy_loss_frac",
+        "curve.front.Z",
+        "curve.height.H",
+    ] {
+        assert!(
+            viscous.contains(&("regressed".to_string(), metric.to_string())),
+            "{metric}: {viscous:?}"
+        );
+    }
+}
+
+/// `baseline ensemble` is refused before anything runs: with `CI` set (it writes), with fewer
+/// than three members (a spread of one difference), and for a study none of whose entries is
+/// gated by spread.
+#[test]
+fn ensemble_refuses_ci_small_ensembles_and_deterministic_studies() {
+    let d = scratch_project("baseline", "ensemble-refusals");
+    for (ci, args, says) in [
+        (true, vec!["dam-break"], "CI"),
+        (false, vec!["dam-break", "--members", "2"], "3 to"),
+        (false, vec!["poiseuille"], "nothing to measure by ensemble"),
+    ] {
+        let mut all = vec!["baseline", "ensemble"];
+        all.extend(args);
+        let o = esph(&d, ci, &all);
+        assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+        assert!(text(&o).contains(says), "{says}: {}", text(&o));
+    }
+    assert!(
+        !d.join("reports").exists(),
+        "nothing ran, nothing was written"
+    );
+    std::fs::remove_dir_all(&d).unwrap();
 }

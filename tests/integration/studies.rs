@@ -357,8 +357,9 @@ fn estimates_bound_what_the_cases_took(
     }
 }
 
-/// The accuracy regression gate: every registered study whose spec declares `[[baselines]]`
-/// (or that has a quick baseline file) is compared with its file; `regressed`, `missing` or
+/// The accuracy regression gate: every registered study declares `[[baselines]]` (the
+/// chaotic flows by an ensemble's spread, see `src/study/baseline.rs`) and is compared with its
+/// quick baseline file; `regressed`, `missing` or
 /// `new` (no accepted value, or no file at all) fails the build (so `.ci/run` does). `CI` is
 /// set so the diff writes no pending file into the work tree.
 fn accuracy_gate(out: &Path) {
@@ -376,9 +377,14 @@ fn accuracy_gate(out: &Path) {
                     .is_file()
         })
         .collect();
+    let ungated: Vec<&str> = esph::studies::registry()
+        .iter()
+        .map(|s| s.id())
+        .filter(|id| !gated.contains(id))
+        .collect();
     assert!(
-        !gated.is_empty(),
-        "no quick baseline files: the gate gates nothing"
+        ungated.is_empty(),
+        "every study is gated (issue 17); these declare no [[baselines]]: {ungated:?}"
     );
     let diff = Command::new(env!("CARGO_BIN_EXE_esph"))
         .current_dir(root())

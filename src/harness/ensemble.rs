@@ -1,0 +1,120 @@
+//! Ensemble members: the start-up perturbation that turns one flow case into an ensemble, so
+//! that the regression gate can measure how far round-off-sized differences grow in it
+//! (the statistical gate of [`crate::study::baseline`], issue 17).
+//!
+//! A flow case's reserved parameter `ensemble_member` (an integer in [0, [`MAX_MEMBER`]],
+//! absent = 0) names the member. Member 0 is the case as specified, bit for bit. Member
+//! m > 0 displaces every fluid particle of the initial scene by a vector uniform in
+//! [−ε, ε)^D·Δx, ε = [`ENSEMBLE_JITTER`] = 1e-8, drawn from SplitMix64 seeded with m (the same
+//! member is the same cloud in every version). That is eight orders of magnitude below
+//! anything physical and eight above round-off: in a flow that damps perturbations it stays
+//! ~1e-8 relative; in a chaotic one it grows the way a last-bit difference between two CPUs
+//! does, only from a larger start, so it saturates no later. The ensemble's spread is
+//! therefore an upper estimate of what another CPU or libm does to a metric, and a physical
+//! change that stays inside it could not have been told from a CPU change anyway.
+//!
+//! Entry points: [`take`], [`perturb`], [`KEY`], [`ENSEMBLE_JITTER`].
+
+use crate::rng::SplitMix64;
+use crate::scene::Scene;
+use toml::{Table, Value};
+
+/// The reserved case parameter naming the member.
+pub const KEY: &str = "ensemble_member";
+
+/// Largest member index.
+pub const MAX_MEMBER: i64 = 1000;
+
+/// Half-width of a member's initial displacement, in units of Δx.
+pub const ENSEMBLE_JITTER: f64 = 1e-8;
+
+/// Removes `ensemble_member` from a case's parameters and returns it (0 when absent); `Err`
+/// says what is allowed.
+pub fn take(params: &mut Table) -> Result<u64, String> {
+    match params.remove(KEY) {
+        None => Ok(0),
+        Some(v) => member(&v),
+    }
+}
+
+/// The member a parameter value names.
+pub fn member(v: &Value) -> Result<u64, String> {
+    match v {
+        Value::Integer(m) if (0..=MAX_MEMBER).contains(m) => Ok(*m as u64),
+        other => Err(format!(
+            "`{KEY}` = {other}: expected an integer in [0, {MAX_MEMBER}] (0: the case as \
+             specified; m > 0: the ensemble member whose fluid starts displaced by \
+             ±{ENSEMBLE_JITTER}·Δx, seeded with m)"
+        )),
+    }
+}
+
+/// Displaces the fluid of `scene` as member `m` prescribes (nothing for member 0).
+pub fn perturb<const D: usize>(scene: &mut Scene<D>, m: u64) {
+    if m == 0 {
+        return;
+    }
+    let amplitude = ENSEMBLE_JITTER * scene.dx;
+    let n = scene.particles.n_fluid();
+    let mut g = SplitMix64::new(m);
+    for x in scene.particles.x.iter_mut().take(n) {
+        for d in 0..D {
+            x[d] += g.range(-amplitude, amplitude);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::math::Vector;
+    use crate::scene;
+
+    fn scene() -> Scene<2> {
+        scene::periodic_box::<2>(&Vector::<2>::new(1.0, 1.0), 0.1, 0.3, 1.0, 0.0, 1)
+    }
+
+    #[test]
+    fn member_zero_is_the_case_and_others_move_the_fluid_by_at_most_the_jitter() {
+        let base = scene();
+        let mut same = scene();
+        perturb(&mut same, 0);
+        assert_eq!(same.particles.x, base.particles.x);
+        let mut one = scene();
+        perturb(&mut one, 1);
+        let mut two = scene();
+        perturb(&mut two, 2);
+        let bound = ENSEMBLE_JITTER * base.dx;
+        let moved: Vec<f64> = one
+            .particles
+            .x
+            .iter()
+            .zip(&base.particles.x)
+            .map(|(a, b)| (a - b).amax())
+            .collect();
+        assert!(moved.iter().all(|&d| d > 0.0 && d <= bound), "{moved:?}");
+        assert_ne!(one.particles.x, two.particles.x, "members differ");
+        let mut again = scene();
+        perturb(&mut again, 1);
+        assert_eq!(
+            again.particles.x, one.particles.x,
+            "a member is reproducible"
+        );
+    }
+
+    #[test]
+    fn the_parameter_is_an_integer_in_range() {
+        let mut t: Table = toml::from_str("ensemble_member = 3\nre = 1.0").unwrap();
+        assert_eq!(take(&mut t), Ok(3));
+        assert!(!t.contains_key(KEY));
+        assert_eq!(take(&mut t), Ok(0));
+        for bad in [
+            "ensemble_member = -1",
+            "ensemble_member = 1001",
+            "ensemble_member = 1.5",
+        ] {
+            let mut t: Table = toml::from_str(bad).unwrap();
+            assert!(take(&mut t).unwrap_err().contains("[0, 1000]"), "{bad}");
+        }
+    }
+}
