@@ -15,8 +15,7 @@
 //!
 //! Entry points: [`take`], [`perturb`], [`KEY`], [`ENSEMBLE_JITTER`].
 
-use crate::rng::SplitMix64;
-use crate::scene::Scene;
+use crate::scene::{self, Scene};
 use toml::{Table, Value};
 
 /// The reserved case parameter naming the member.
@@ -54,21 +53,14 @@ pub fn perturb<const D: usize>(scene: &mut Scene<D>, m: u64) {
     if m == 0 {
         return;
     }
-    let amplitude = ENSEMBLE_JITTER * scene.dx;
     let n = scene.particles.n_fluid();
-    let mut g = SplitMix64::new(m);
-    for x in scene.particles.x.iter_mut().take(n) {
-        for d in 0..D {
-            x[d] += g.range(-amplitude, amplitude);
-        }
-    }
+    scene::jitter(&mut scene.particles.x[..n], ENSEMBLE_JITTER * scene.dx, m);
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::math::Vector;
-    use crate::scene;
 
     fn scene() -> Scene<2> {
         scene::periodic_box::<2>(&Vector::<2>::new(1.0, 1.0), 0.1, 0.3, 1.0, 0.0, 1)
