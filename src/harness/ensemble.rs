@@ -13,7 +13,16 @@
 //! therefore an upper estimate of what another CPU or libm does to a metric, and a physical
 //! change that stays inside it could not have been told from a CPU change anyway.
 //!
-//! Entry points: [`take`], [`perturb`], [`KEY`], [`ENSEMBLE_JITTER`].
+//! A study's own ensemble, seen in its results (the stability map's cells, issue 14), uses a
+//! second reserved parameter, `replica` (an integer in [0, [`MAX_REPLICA`]], absent = 0),
+//! with the same perturbation: the start is displaced with the seed
+//! [`seed`]`(m, r) = m + (MAX_MEMBER + 1)·r`, so replica 0 of member 0 is the case as
+//! specified and no replica of one member draws the cloud of another member. A study sweeps
+//! `replica`; the regression gate's `esph baseline ensemble` sets `ensemble_member`; the two
+//! compose.
+//!
+//! Entry points: [`take`], [`take_replica`], [`seed`], [`perturb`], [`KEY`], [`REPLICA_KEY`],
+//! [`ENSEMBLE_JITTER`].
 
 use crate::scene::{self, Scene};
 use toml::{Table, Value};
@@ -24,31 +33,67 @@ pub const KEY: &str = "ensemble_member";
 /// Largest member index.
 pub const MAX_MEMBER: i64 = 1000;
 
+/// The reserved case parameter naming a study's own replica.
+pub const REPLICA_KEY: &str = "replica";
+
+/// Largest replica index.
+pub const MAX_REPLICA: i64 = 99;
+
 /// Half-width of a member's initial displacement, in units of Δx.
 pub const ENSEMBLE_JITTER: f64 = 1e-8;
 
 /// Removes `ensemble_member` from a case's parameters and returns it (0 when absent); `Err`
 /// says what is allowed.
 pub fn take(params: &mut Table) -> Result<u64, String> {
-    match params.remove(KEY) {
-        None => Ok(0),
-        Some(v) => member(&v),
-    }
+    params.remove(KEY).map_or(Ok(0), |v| member(&v))
 }
 
 /// The member a parameter value names.
 pub fn member(v: &Value) -> Result<u64, String> {
+    index(
+        v,
+        KEY,
+        MAX_MEMBER,
+        &format!(
+            "m > 0: the ensemble member whose fluid starts displaced by ±{ENSEMBLE_JITTER}·Δx, \
+             seeded with m"
+        ),
+    )
+}
+
+/// Removes `replica` from a case's parameters and returns it (0 when absent); `Err` says what
+/// is allowed.
+pub fn take_replica(params: &mut Table) -> Result<u64, String> {
+    params.remove(REPLICA_KEY).map_or(Ok(0), |v| replica(&v))
+}
+
+/// The replica a parameter value names.
+pub fn replica(v: &Value) -> Result<u64, String> {
+    index(
+        v,
+        REPLICA_KEY,
+        MAX_REPLICA,
+        &format!("r > 0: a replica whose fluid starts displaced by ±{ENSEMBLE_JITTER}·Δx"),
+    )
+}
+
+/// An integer parameter `key` in `[0, max]`; the error says what 0 and the others mean.
+fn index(v: &Value, key: &str, max: i64, others: &str) -> Result<u64, String> {
     match v {
-        Value::Integer(m) if (0..=MAX_MEMBER).contains(m) => Ok(*m as u64),
+        Value::Integer(i) if (0..=max).contains(i) => Ok(*i as u64),
         other => Err(format!(
-            "`{KEY}` = {other}: expected an integer in [0, {MAX_MEMBER}] (0: the case as \
-             specified; m > 0: the ensemble member whose fluid starts displaced by \
-             ±{ENSEMBLE_JITTER}·Δx, seeded with m)"
+            "`{key}` = {other}: expected an integer in [0, {max}] (0: the case as specified; \
+             {others})"
         )),
     }
 }
 
-/// Displaces the fluid of `scene` as member `m` prescribes (nothing for member 0).
+/// The perturbation seed of member `m`, replica `r`: `m + (MAX_MEMBER + 1)·r` (0: none).
+pub fn seed(member: u64, replica: u64) -> u64 {
+    member + (MAX_MEMBER as u64 + 1) * replica
+}
+
+/// Displaces the fluid of `scene` with perturbation seed `m` ([`seed`]; nothing for 0).
 pub fn perturb<const D: usize>(scene: &mut Scene<D>, m: u64) {
     if m == 0 {
         return;
@@ -108,5 +153,28 @@ mod tests {
             let mut t: Table = toml::from_str(bad).unwrap();
             assert!(take(&mut t).unwrap_err().contains("[0, 1000]"), "{bad}");
         }
+        let mut t: Table = toml::from_str("replica = 2\nensemble_member = 3").unwrap();
+        assert_eq!(take_replica(&mut t), Ok(2));
+        assert!(!t.contains_key(REPLICA_KEY));
+        for bad in ["replica = -1", "replica = 100", "replica = 0.5"] {
+            let mut t: Table = toml::from_str(bad).unwrap();
+            assert!(
+                take_replica(&mut t).unwrap_err().contains("[0, 99]"),
+                "{bad}"
+            );
+        }
+    }
+
+    #[test]
+    fn replicas_and_members_draw_distinct_clouds() {
+        assert_eq!(seed(0, 0), 0, "the case as specified");
+        let mut seeds: Vec<u64> = (0..=MAX_MEMBER as u64)
+            .flat_map(|m| (0..4).map(move |r| seed(m, r)))
+            .collect();
+        let n = seeds.len();
+        seeds.sort_unstable();
+        seeds.dedup();
+        assert_eq!(seeds.len(), n);
+        assert_eq!(seed(5, 0), 5, "a member alone keeps its seed");
     }
 }

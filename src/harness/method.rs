@@ -13,7 +13,7 @@
 //! | `support_over_dx` | kernel support radius `h/Δx` (the field's convention: Wendland C2 at 3Δx, poly6/spiky at 2Δx) | required |
 //! | `step` | the step rule ([`StepControl`]) | adaptive, CFL 0.25, viscous 0.125, force 0.25 |
 //! | `integrator` | [`Integrator`] | symplectic Euler |
-//! | `stretch` | eSPH only, instead of `gain`: `{ k = … }` (the gain that makes `k = gain·|u|Δt/(2h)` equal `k` at the study's reference speed with this entry's step) or `{ gain_times_mach = … }` (`gain = value/Ma`, `Ma = U_ref/c₀`, which keeps `k` comparable across Mach numbers) | none |
+//! | `stretch` | eSPH only, instead of `gain`: `{ k = … }` (the gain that makes `k = gain·|u|Δt/(2h)` equal `k` at the study's reference speed with this entry's step) or `{ gain_times_mach = … }` (`gain = value/Ma`, `Ma = U_ref/c₀`, which keeps `k` comparable across Mach numbers) or `{ k_fixed_time = … }` (gain 1 and the fixed time scale `τ = 2kh/U_ref` of `time_scale`: `k` at the reference speed whatever the step, so sweeping the step does not change the shapes) | none |
 //!
 //! The study supplies [`Physics`]: the sound speed `c₀` goes into `eos.sound`, the
 //! kinematic viscosity `ν` of a viscous fluid into `viscosity.nu`, `ρ₀` and `g` are in the
@@ -63,6 +63,11 @@ pub struct StretchRule {
     /// `gain·Ma`, with `Ma = U/c₀`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub gain_times_mach: Option<f64>,
+    /// `k` at the reference speed `U` from a step-free rule: gain 1 and the time scale
+    /// `τ = 2kh/U` ([`crate::method::EsphTerms::time_scale`]), so a particle at speed `u` gets
+    /// `k·u/U` whatever the step.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub k_fixed_time: Option<f64>,
 }
 
 impl StretchRule {
@@ -80,22 +85,36 @@ impl StretchRule {
         a_max: f64,
     ) -> f64 {
         let speed = physics.reference_speed;
-        match (self.k, self.gain_times_mach) {
-            (Some(k), _) => {
+        match (self.k, self.gain_times_mach, self.k_fixed_time) {
+            (Some(k), _, _) => {
                 let b_k = short_axis::<D>(stretch_factor::<D>(k).min(a_max));
                 let dt = step.dt(b_k * h, physics.c0, speed, 0.0, physics.nu.unwrap_or(0.0));
                 k * 2.0 * h / (speed * dt)
             }
-            (None, Some(g)) => g / (speed / physics.c0),
-            (None, None) => f64::NAN,
+            (None, Some(g), _) => g / (speed / physics.c0),
+            (None, None, Some(_)) => 1.0,
+            (None, None, None) => f64::NAN,
         }
     }
 
+    /// The fixed time scale `τ = 2kh/U` of `k_fixed_time` (`None` for the other rules, whose
+    /// shapes follow the step).
+    pub fn time_scale(&self, physics: &Physics, h: f64) -> Option<f64> {
+        self.k_fixed_time
+            .map(|k| 2.0 * k * h / physics.reference_speed)
+    }
+
     fn check(&self) -> Result<(), String> {
-        match (self.k, self.gain_times_mach) {
-            (Some(v), None) | (None, Some(v)) if v.is_finite() && v > 0.0 => Ok(()),
-            (Some(_), None) | (None, Some(_)) => Err("the stretch value must be > 0".into()),
-            _ => Err("give exactly one of `k` and `gain_times_mach`".into()),
+        match (self.k, self.gain_times_mach, self.k_fixed_time) {
+            (Some(v), None, None) | (None, Some(v), None) | (None, None, Some(v))
+                if v.is_finite() && v > 0.0 =>
+            {
+                Ok(())
+            }
+            (Some(_), None, None) | (None, Some(_), None) | (None, None, Some(_)) => {
+                Err("the stretch value must be > 0".into())
+            }
+            _ => Err("give exactly one of `k`, `gain_times_mach` and `k_fixed_time`".into()),
         }
     }
 }
@@ -182,6 +201,9 @@ impl MethodEntry {
             if terms.contains_key("gain") {
                 return Err("give `gain` or `stretch`, not both".into());
             }
+            if rule.k_fixed_time.is_some() && terms.contains_key("time_scale") {
+                return Err("give `time_scale` or `stretch = { k_fixed_time }`, not both".into());
+            }
         }
         Ok(Self {
             id: id.to_string(),
@@ -254,6 +276,9 @@ impl MethodEntry {
         let h = self.support_over_dx * dx;
         if let (Some(rule), Method::Esph(e)) = (&self.stretch, &mut method) {
             e.gain = rule.gain::<D>(physics, h, &self.step, e.a_max);
+            if let Some(tau) = rule.time_scale(physics, h) {
+                e.time_scale = Some(tau);
+            }
             if !(e.gain.is_finite() && e.gain > 0.0) {
                 return Err(format!(
                     "stretch {rule:?} gives gain {} (reference speed {}, c₀ {})",
@@ -269,7 +294,7 @@ impl MethodEntry {
             step: self.step,
             integrator: self.integrator,
             stretch: self.stretch,
-            ensemble_member: 0,
+            start_seed: 0,
         })
     }
 }
@@ -291,10 +316,11 @@ pub struct ResolvedMethod {
     pub integrator: Integrator,
     /// The gain rule, when the gain was derived.
     pub stretch: Option<StretchRule>,
-    /// The case's ensemble member ([`super::ensemble`]; 0: the case as specified). Not a
-    /// property of the method: it rides here because every flow run receives its resolved
-    /// method, and [`super::FlowRun::new`] applies it to the scene.
-    pub ensemble_member: u64,
+    /// The seed of the case's start-up perturbation, from its ensemble member and replica
+    /// ([`super::ensemble::seed`]; 0: the case as specified). Not a property of the method: it
+    /// rides here because every flow run receives its resolved method, and
+    /// [`super::FlowRun::new`] applies it to the scene.
+    pub start_seed: u64,
 }
 
 impl ResolvedMethod {
@@ -507,5 +533,32 @@ mod tests {
         .unwrap();
         // Ma = U/c₀ = 0.1: gain = 150.
         assert!((m.resolve::<2>(&INVISCID, 0.1).unwrap().gain() - 150.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn a_fixed_time_scale_gives_k_at_the_reference_speed_whatever_the_step() {
+        let e = entry(
+            "description = \"d\"\nmethod = \"esph\"\nsupport_over_dx = 2.0\neos = { kind = \"tait\" }\nstretch = { k_fixed_time = 0.8 }\n",
+        )
+        .unwrap();
+        // INVISCID's reference speed is 2: τ = 2kh/U = 2·0.8·0.2/2 = 0.16, gain 1.
+        let r = e.resolve::<2>(&INVISCID, 0.1).unwrap();
+        let Method::Esph(t) = r.method else {
+            panic!("eSPH")
+        };
+        assert_eq!(t.gain, 1.0);
+        let tau = t.time_scale.expect("a time scale");
+        assert!((tau - 0.16).abs() < 1e-15, "{tau}");
+        // The solver stretches with τ in place of Δt: k(U) = 0.8 at every step.
+        assert!((t.stretch().k(2.0, tau, 0.2) - 0.8).abs() < 1e-12);
+        assert!(
+            r.record()
+                .toml
+                .starts_with("# gain derived from stretch = { k_fixed_time = 0.8 }")
+        );
+        let both = entry(
+            "description = \"d\"\nmethod = \"esph\"\nsupport_over_dx = 2.0\neos = { kind = \"tait\" }\ntime_scale = 0.1\nstretch = { k_fixed_time = 0.8 }\n",
+        );
+        assert!(both.unwrap_err().contains("not both"));
     }
 }

@@ -51,6 +51,7 @@ pub fn decode<T: DeserializeOwned>(case: &Case) -> Result<(T, MethodEntry), Inpu
     let id = own.params.remove("method");
     let listed = own.params.remove("methods");
     ensemble::take(&mut own.params).map_err(|m| case.invalid(ensemble::KEY, m))?;
+    ensemble::take_replica(&mut own.params).map_err(|m| case.invalid(ensemble::REPLICA_KEY, m))?;
     let params: T = own.decode()?;
     let Some(Value::Table(listed)) = listed else {
         return Err(case.invalid(
@@ -127,7 +128,7 @@ impl<P> FlowCase<P> {
 }
 
 /// Completes `entry` with the study's physics at spacing `dx` (errors name the entry's key),
-/// for the case's ensemble member ([`ensemble`]).
+/// for the case's ensemble member and replica ([`ensemble`]).
 pub fn resolve<const D: usize>(
     case: &Case,
     entry: &MethodEntry,
@@ -137,9 +138,15 @@ pub fn resolve<const D: usize>(
     let mut method = entry
         .resolve::<D>(physics, dx)
         .map_err(|m| case.invalid(&format!("methods.{}", entry.id), m))?;
-    if let Some(v) = case.params.get(ensemble::KEY) {
-        method.ensemble_member = ensemble::member(v).map_err(|m| case.invalid(ensemble::KEY, m))?;
-    }
+    let member = match case.params.get(ensemble::KEY) {
+        Some(v) => ensemble::member(v).map_err(|m| case.invalid(ensemble::KEY, m))?,
+        None => 0,
+    };
+    let replica = match case.params.get(ensemble::REPLICA_KEY) {
+        Some(v) => ensemble::replica(v).map_err(|m| case.invalid(ensemble::REPLICA_KEY, m))?,
+        None => 0,
+    };
+    method.start_seed = ensemble::seed(member, replica);
     Ok(method)
 }
 

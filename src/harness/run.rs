@@ -98,7 +98,7 @@ impl<const D: usize> FlowRun<D> {
         progress: &Progress,
     ) -> Result<Self, CaseError> {
         let err = |m: String| CaseError::new(label, m);
-        super::ensemble::perturb(&mut scene, method.ensemble_member);
+        super::ensemble::perturb(&mut scene, method.start_seed);
         let sim = Simulation::new(method.method, scene, method.run_config(base))
             .map_err(|e| err(e.to_string()))?;
         let vtk = match progress.vtk() {

@@ -107,6 +107,26 @@ impl StepControl {
     }
 }
 
+/// Which length eSPH's step limits act on (Kim 2011 does not say; issue 14 maps both).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum StepAxis {
+    /// The shortest semi-axis `b·h` of the shapes this step produces ([`stretched_dt`]): the
+    /// step shrinks only as far as the kernels actually stretch.
+    #[default]
+    OwnShapes,
+    /// `b(a_max)·h` whatever the current shapes: the step of the most stretched kernel the
+    /// method allows, the same at every step of a run.
+    Cap,
+}
+
+impl StepAxis {
+    /// The default, which the method's canonical text leaves out.
+    pub fn is_own_shapes(&self) -> bool {
+        *self == StepAxis::OwnShapes
+    }
+}
+
 /// The step of eSPH under the stretch rule. `limits(L)` is the step the limits allow on the
 /// length `L` (for example [`StepControl::dt`] with the flow's sound speed, speed and
 /// acceleration), `speed` the largest speed the shapes are stretched by. The fastest particle

@@ -64,7 +64,7 @@ pub use boundary::WallCondition;
 pub use density_diffusion::{DensityDiffusion, DiffusionKind};
 pub use edac::Edac;
 pub use eos::{Eos, EquationOfState, SoundSpeed};
-pub use integrator::{Integrator, StepControl};
+pub use integrator::{Integrator, StepAxis, StepControl};
 pub use shape::SolverShape;
 pub use shape_field::ShapeField;
 pub use shifting::Shifting;
@@ -245,6 +245,15 @@ pub struct EsphTerms {
     /// `transport_velocity`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub stretch_velocity: Option<StretchVelocity>,
+    /// The time scale `τ` of a step-free stretch, `k = gain·|u|τ/(2h)` (absent: `τ = Δt`,
+    /// Kim 2011's focal distance "travelled in one step", so the shape follows the step).
+    /// With `τ` fixed a sweep of the step rule does not change the method (issue 14).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub time_scale: Option<f64>,
+    /// Which length the step limits act on (default: the shortest axis of the step's own
+    /// shapes).
+    #[serde(default, skip_serializing_if = "StepAxis::is_own_shapes")]
+    pub step_axis: StepAxis,
 }
 
 impl Default for EsphTerms {
@@ -271,6 +280,8 @@ impl EsphTerms {
             pair_rule: PairRule::default(),
             viscosity_mode: ViscosityMode::default(),
             stretch_velocity: None,
+            time_scale: None,
+            step_axis: StepAxis::default(),
         }
     }
 

@@ -29,7 +29,7 @@
 use super::boundary::{WallCondition, WallSums, wall_layers_needed};
 use super::density_diffusion::DensityDiffusion;
 use super::edac::EdacRun;
-use super::integrator::stretched_dt;
+use super::integrator::{StepAxis, stretched_dt};
 use super::renormalisation::{PassInput, RenormalisationPass};
 use super::shape::SolverShape;
 use super::shape_field::ShapeField;
@@ -237,6 +237,10 @@ pub struct Solver<const D: usize, S: SolverShape<D>> {
     k_visc: ViscosityLaplacian<D>,
     rule: PairRule,
     stretch: Stretch,
+    /// The stretch's fixed time scale `τ` (`EsphTerms::time_scale`; `None`: `τ = Δt`).
+    stretch_time: Option<f64>,
+    /// The length the step limits act on under the stretch rule.
+    step_axis: StepAxis,
     /// A frozen shape `a(x)`, `û(x)` replacing the stretch rule (eSPH only).
     shape_field: Option<ShapeField<D>>,
     metric_viscosity: bool,
@@ -323,6 +327,15 @@ impl<const D: usize, S: SolverShape<D>> Solver<D, S> {
             ),
             Method::Esph(e) => (e.pair_rule, e.stretch(), e.viscosity_mode),
         };
+        let (stretch_time, step_axis) = match method {
+            Method::Sph(_) => (None, StepAxis::OwnShapes),
+            Method::Esph(e) => (e.time_scale, e.step_axis),
+        };
+        if stretch_time.is_some_and(|tau| !(tau.is_finite() && tau > 0.0)) {
+            return Err(SolverError::Parameter(format!(
+                "the stretch's time_scale must be finite and > 0, got {stretch_time:?}"
+            )));
+        }
         if S::STRETCHES != matches!(method, Method::Esph(_)) {
             return Err(SolverError::Parameter(format!(
                 "shape type does not match method `{}`",
@@ -392,6 +405,8 @@ impl<const D: usize, S: SolverShape<D>> Solver<D, S> {
             k_visc,
             rule,
             stretch,
+            stretch_time,
+            step_axis,
             shape_field: None,
             metric_viscosity: mode == ViscosityMode::Metric,
             step_length: b_min * h,
@@ -644,14 +659,20 @@ impl<const D: usize, S: SolverShape<D>> Solver<D, S> {
         self.finish_step(dt, &g)
     }
 
-    /// This step's `Δt`: the limits on `step_length`, or, under the stretch rule, on the
-    /// shortest axis of the shapes this `Δt` produces ([`stretched_dt`], with the largest
-    /// speed the shapes are stretched by: `|v|`, or `|v + δv|` with the transport velocity).
+    /// This step's `Δt`: the limits on `step_length` (SPH, a frozen shape field, or
+    /// `step_axis = "cap"`: `b(a_max)·h`), or, under the stretch rule, on the shortest axis of
+    /// the shapes this `Δt` produces, with the largest speed the shapes are stretched by
+    /// (`|v|`, or `|v + δv|` with the transport velocity): [`stretched_dt`] when the shape
+    /// follows the step, the limits on `b(a(speed, τ))·h` when its time scale `τ` is fixed.
     fn step_size(&self) -> f64 {
         let (step, c0, nu) = (&self.config.step, self.eos.c0, self.viscosity.nu());
         let (speed, acc) = (self.speed_max, self.acc_max);
         let limits = |length: f64| step.dt(length, c0, speed, acc, nu);
-        if !(S::STRETCHES && self.shape_field.is_none() && self.stretch.gain > 0.0) {
+        if !(S::STRETCHES
+            && self.shape_field.is_none()
+            && self.stretch.gain > 0.0
+            && self.step_axis == StepAxis::OwnShapes)
+        {
             return limits(self.step_length);
         }
         let nf = self.particles.n_fluid();
@@ -669,7 +690,13 @@ impl<const D: usize, S: SolverShape<D>> Solver<D, S> {
         } else {
             speed
         };
-        stretched_dt::<D>(limits, &self.stretch, self.h, stretch_speed)
+        match self.stretch_time {
+            Some(tau) => {
+                let a = self.stretch.a::<D>(stretch_speed, tau, self.h);
+                limits(short_axis::<D>(a) * self.h)
+            }
+            None => stretched_dt::<D>(limits, &self.stretch, self.h, stretch_speed),
+        }
     }
 
     /// Runs until `t_end` or `max_steps` steps, calling `observe` after every step.
@@ -743,10 +770,11 @@ impl<const D: usize, S: SolverShape<D>> Solver<D, S> {
         let nf = self.particles.n_fluid();
         let ns = self.particles.n_sources();
 
-        // 1. Shapes from the current velocity and this step's Δt.
+        // 1. Shapes from the current velocity and this step's Δt (or the fixed time scale).
         let t0 = Instant::now();
         if S::STRETCHES {
             let (h, stretch, field) = (self.h, self.stretch, &self.shape_field);
+            let tau = self.stretch_time.unwrap_or(dt);
             let (v, x) = (&self.particles.v, &self.particles.x);
             let (transport, dv) = (self.stretch_transport, &self.transport_dv);
             self.shapes[..nf]
@@ -760,7 +788,7 @@ impl<const D: usize, S: SolverShape<D>> Solver<D, S> {
                             Some(f) => S::imposed(f.shape(&x[i], stretch.a_max)),
                             None => {
                                 let u = if transport { v[i] + dv[i] } else { v[i] };
-                                S::stretched(&u, dt, h, &stretch)
+                                S::stretched(&u, tau, h, &stretch)
                             }
                         };
                         a[k] = s[k].a();
@@ -771,7 +799,11 @@ impl<const D: usize, S: SolverShape<D>> Solver<D, S> {
         self.times.shapes += t1 - t0;
 
         // 2. Neighbours.
-        let prune = if self.rule == PairRule::PairTensor {
+        // The pair tensor's support is its own; the `isotropic` viscosity mode evaluates the
+        // round kernel, whose support |r| < h reaches pairs outside both stretched supports
+        // (across the axes, where b·h < |r| < h): both keep every pair in the ball.
+        let round_viscosity = !self.metric_viscosity && self.viscosity != Viscosity::None;
+        let prune = if self.rule == PairRule::PairTensor || round_viscosity {
             Prune::Ball
         } else {
             Prune::Support

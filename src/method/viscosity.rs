@@ -16,7 +16,13 @@
 //!   so `α` is half of what it would be with a smoothing length of `h/2`.
 //!
 //! eSPH ([`ViscosityMode`]): `metric` evaluates the Laplacian kernel at the transformed
-//! distance `q` (Morris: the shaped gradient), `isotropic` uses the round kernel as a control.
+//! distance `q` (Morris: the shaped gradient), `isotropic` uses the round kernel, over every
+//! pair within its round support, as a control. The physical viscosity is then anisotropic
+//! (issue 14): Müller's metric form is `∇·(ν M⁻¹∇v)`, `ν∥ = a²ν` along the axis and `ν⊥ = b²ν`
+//! across in the continuum; Morris's shaped gradient over the true `|r|²` less so (0.60 and
+//! 1.41 at `a = 1.5`). On the lattice at `h = 3Δx`, `a = 1.5` (Wendland C2), a shear wave
+//! measures 0.397/2.35 (Müller) and 0.650/1.35 (Morris) of SPH's viscosity, the operators'
+//! lattice second moments (`tests/integration/shape_field.rs`); `isotropic`: 0.999.
 
 use serde::{Deserialize, Serialize};
 

@@ -15,14 +15,17 @@
 //! Entry points: the [`KernelShape`] trait with its two implementations, [`Isotropic`] (a
 //! zero-sized fast path for SPH) and [`Ellipsoid`] (eSPH; with `a = 1` it gives results
 //! bit-identical to [`Isotropic`], so SPH and eSPH are one code path); [`shaped_value`],
-//! [`shaped_gradient`]; the stretch solvers in [`stretch`]; and [`PairRule`], how two
-//! particles with different shapes share one interaction.
+//! [`shaped_gradient`]; the stretch solvers in [`stretch`]; [`PairRule`], how two
+//! particles with different shapes share one interaction; and [`lattice_bias`], the rest-density
+//! bias of a stretched kernel on a perfect lattice.
 
 mod ellipsoid;
+mod lattice_bias;
 mod pair_rule;
 pub mod stretch;
 
 pub use ellipsoid::Ellipsoid;
+pub use lattice_bias::lattice_bias;
 pub use pair_rule::{PairGeometry, PairKernel, PairRule};
 pub use stretch::Stretch;
 

@@ -17,6 +17,7 @@ pub mod hydrostatic;
 pub mod kernel_normalisation;
 pub mod poiseuille;
 pub mod stability;
+mod stability_map;
 pub mod surface;
 pub mod taylor_green;
 pub mod viscous;

@@ -1,31 +1,45 @@
-//! Study `stability`: where do SPH and eSPH go unstable?
+//! Study `stability`: where do SPH and eSPH go unstable, and where can stretched eSPH live?
 //!
-//! Scene: the dam break of `dam-break` at a moderate resolution (a fast flow in which eSPH's
-//! kernels stretch). Each case runs to a fixed time and ends *stable* or *unstable at t,
+//! Scenes (`flow`): the dam break of `dam-break` at a moderate resolution (a fast free-surface
+//! flow in which eSPH's kernels stretch), or the Taylor–Green vortex of `taylor-green` on a
+//! regular lattice (confined, viscous; `[parameters.taylor_green]`). Each case runs to a fixed time and ends *stable* or *unstable at t,
 //! because …* (the solver's failure detection: non-finite state, compression past the bound,
-//! a particle leaving the domain or crossing a wall, Δt collapse). Sweeps: the Mach number
-//! (c₀ = sqrt(2gH)/Ma, the study's physics) and fields of the methods (entries `sph` and
-//! `esph` of `studies/methods.toml`): the CFL factor `step.cfl`, the eSPH `gain` and cap
-//! `a_max`, the `pair_rule` and the `viscosity_mode`.
+//! a particle leaving the domain or crossing a wall, Δt collapse). The study's parameter
+//! `cfl` is the CFL factor λ_c of the adaptive step (it replaces the method entry's
+//! `step.cfl`); sweeping it brackets the largest stable step. Other sweeps: the Mach number
+//! (c₀ = sqrt(2gH)/Ma, the study's physics), method ids and fields of the methods (entries of
+//! `studies/methods.toml`: the eSPH `gain`, `stretch`, cap `a_max`, `pair_rule`,
+//! `viscosity_mode`, `step_axis`, the support), and `replica`, the study's own ensemble
+//! ([`crate::harness::ensemble`]: replica r > 0 starts the fluid displaced by ±1e-8·Δx).
+//!
+//! A *cell* of the map is a configuration: a sweep group's values except λ_c and the replica.
+//! Per replica its limit is the largest stable λ_c (0 when none) and the step that allows in
+//! common units, `λ_c·b` with `b = 1/a` of the largest `a` that run reached (eSPH's CFL acts on
+//! the short semi-axis of the step's own shapes).
 //!
 //! Metrics per case: `stable` (1/0; NaN for a case stopped by the wall-clock budget, which
 //! is neither), `failure_T` (end time of unstable runs, in
 //! `T = n t sqrt(g/a)`), `failure_code` (0 stable, 1 non-finite, 2 compression, 3 left the
 //! domain, 4 crossed a wall, 5 Δt collapse, 6 neighbour search, 7 stopped by the wall-clock
 //! budget), and the harness's standard diagnostics (`dt_mean`, the a-statistics,
-//! `particle_steps`, …). The summary adds, per method and (gain, a_max), the largest
-//! stable CFL factor of the sweep (`largest_stable_cfl`, 0 when none is stable) and the step
-//! it allows in common units (`largest_stable_dt_c0_over_h` = λ_c·b, with `b = 1/a` of the
-//! largest `a` that case reached: eSPH's CFL acts on the short semi-axis of the step's own
-//! shapes), and maps as tables with the failure reason in each cell; the `esph`
-//! group is also drawn as a heat map over gain × a_max (`fig_stable_step_map`).
+//! `particle_steps`, …). The summary adds per cell, as the mean over its replicas,
+//! `largest_stable_cfl`, `largest_stable_dt_c0_over_h`, and `largest_stable_cfl_sd` (the
+//! replicas' standard deviation, with more than one); tables per group with the failure reason
+//! (or `k/n` stable replicas) at each λ_c; and heat maps (`stability_map.rs`): a group varying over
+//! two axes over those axes (`esph`: gain × a_max, `fig_stable_step_esph`), groups varying over
+//! the same single axis as the rows of one map.
 
 use super::free_surface::{Column, Tank, check_lattice, check_wall_layers};
+use super::stability_map::{Cell, cells, heat_maps, mean_sd, pm, root_cause_table, varying_axes};
+use crate::analytic::taylor_green::TaylorGreen;
 use crate::diagnostics::Instability;
 use crate::harness::{self, FlowRun, Physics, ResolvedMethod};
-use crate::method::{RunConfig, StepControl, ViscosityMode, WallCondition};
-use crate::report::plot::{Axis, Curve, Figure, HeatCell, HeatMap};
-use crate::scene::dam_break;
+use crate::kernel::{AnyKernel, Kernel};
+use crate::math::Vector;
+use crate::method::{RunConfig, StepControl, WallCondition};
+use crate::report::plot::{Axis, Curve, Figure};
+use crate::scene::{self, dam_break};
+use crate::smoothing::lattice_bias;
 use crate::smoothing::stretch::short_axis;
 use crate::study::budget::{Estimate, walled_box_2d};
 use crate::study::{
@@ -39,9 +53,34 @@ use std::fmt::Write;
 /// The study.
 pub struct Stability;
 
+/// The flow a case runs.
+#[derive(Deserialize, Debug, Clone, Copy, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub(super) enum Flow {
+    /// The dam break of `dam-break` (free surface, inviscid), to `t_end_front_scale`.
+    DamBreak,
+    /// The Taylor–Green vortex of `taylor-green` on a regular lattice (confined, viscous), to
+    /// `taylor_green.t_end`.
+    TaylorGreen,
+}
+
+/// The Taylor–Green flow: periodic unit square, `U = 1`, `ν = 1/Re`, `c₀ = (c0_over_u)·U`,
+/// initial velocity the exact field on a regular lattice of `nx × nx` particles.
 #[derive(Deserialize, Debug, Clone)]
 #[serde(deny_unknown_fields)]
-struct Params {
+struct TaylorGreenFlow {
+    nx: usize,
+    re: f64,
+    c0_over_u: f64,
+    t_end: f64,
+}
+
+#[derive(Deserialize, Debug, Clone)]
+#[serde(deny_unknown_fields)]
+pub(super) struct Params {
+    /// Which flow (the dam-break keys are unused by the Taylor–Green flow and the reverse).
+    flow: Flow,
+    taylor_green: TaylorGreenFlow,
     column: Column,
     tank: Tank,
     resolution: f64,
@@ -51,37 +90,72 @@ struct Params {
     /// The wall condition (free slip: the fluid is inviscid).
     wall: WallCondition,
     /// `Ma = sqrt(2gH)/c₀`.
-    mach: f64,
+    pub(super) mach: f64,
     /// End of the run in `T = n t sqrt(g/a)`.
     t_end_front_scale: f64,
+    /// The CFL factor λ_c of the run's adaptive step: the map's axis, replacing the method
+    /// entry's `step.cfl` (so a group may sweep method ids and λ_c together).
+    cfl: f64,
 }
 
 impl Params {
     fn dx(&self) -> f64 {
-        self.column.height / self.resolution
+        match self.flow {
+            Flow::DamBreak => self.column.height / self.resolution,
+            Flow::TaylorGreen => 1.0 / self.taylor_green.nx as f64,
+        }
     }
+    /// The time unit of `failure_T`: `sqrt(g/a)` (dam break, `T = n t sqrt(g/a)`) or 1.
     fn front_scale(&self) -> f64 {
-        (self.column.height * self.g).sqrt() / self.column.width
+        match self.flow {
+            Flow::DamBreak => (self.column.height * self.g).sqrt() / self.column.width,
+            Flow::TaylorGreen => 1.0,
+        }
     }
-    /// An inviscid fluid with `c₀ = sqrt(2gH)/Ma`.
+    /// The run's end time.
+    fn t_end(&self) -> f64 {
+        match self.flow {
+            Flow::DamBreak => self.t_end_front_scale / self.front_scale(),
+            Flow::TaylorGreen => self.taylor_green.t_end,
+        }
+    }
+    /// The dam break: an inviscid fluid with `c₀ = sqrt(2gH)/Ma`; Taylor–Green: `ν = 1/Re`,
+    /// `c₀ = (c0_over_u)·U`, `U = 1`.
     fn physics(&self) -> Physics {
-        let v_ref = (2.0 * self.g * self.column.height).sqrt();
-        Physics {
-            nu: None,
-            c0: v_ref / self.mach,
-            reference_speed: v_ref,
+        match self.flow {
+            Flow::DamBreak => {
+                let v_ref = (2.0 * self.g * self.column.height).sqrt();
+                Physics {
+                    nu: None,
+                    c0: v_ref / self.mach,
+                    reference_speed: v_ref,
+                }
+            }
+            Flow::TaylorGreen => Physics {
+                nu: Some(1.0 / self.taylor_green.re),
+                c0: self.taylor_green.c0_over_u,
+                reference_speed: 1.0,
+            },
+        }
+    }
+    /// The rest density of the flow's fluid.
+    fn rho0(&self) -> f64 {
+        match self.flow {
+            Flow::DamBreak => self.rho0,
+            Flow::TaylorGreen => 1.0,
         }
     }
 }
 
-fn decode(case: &Case) -> Result<(Params, ResolvedMethod), InputError> {
+pub(super) fn decode(case: &Case) -> Result<(Params, ResolvedMethod), InputError> {
     let (p, entry): (Params, _) = harness::decode(case)?;
-    let method = harness::resolve::<2>(case, &entry, &p.physics(), p.dx())?;
+    let mut method = harness::resolve::<2>(case, &entry, &p.physics(), p.dx())?;
     let bad = |key: &str, msg: String| case.invalid(key, msg);
     for (key, v) in [
         ("mach", p.mach),
         ("resolution", p.resolution),
         ("t_end_front_scale", p.t_end_front_scale),
+        ("cfl", p.cfl),
         ("column.width", p.column.width),
         ("column.height", p.column.height),
         ("g", p.g),
@@ -91,21 +165,94 @@ fn decode(case: &Case) -> Result<(Params, ResolvedMethod), InputError> {
             return Err(bad(key, format!("must be > 0, got {v}")));
         }
     }
-    if p.tank.length <= p.column.width || p.tank.height <= p.column.height {
-        return Err(bad(
-            "tank",
-            "the tank must be longer and taller than the column".into(),
-        ));
+    match p.flow {
+        Flow::DamBreak => {
+            if p.tank.length <= p.column.width || p.tank.height <= p.column.height {
+                return Err(bad(
+                    "tank",
+                    "the tank must be longer and taller than the column".into(),
+                ));
+            }
+            check_lattice(case, &p.column, &p.tank, p.resolution)?;
+            check_wall_layers(case, p.wall_layers, &method)?;
+        }
+        Flow::TaylorGreen => {
+            let tg = &p.taylor_green;
+            for (key, v) in [("taylor_green.re", tg.re), ("taylor_green.t_end", tg.t_end)] {
+                if !(v.is_finite() && v > 0.0) {
+                    return Err(bad(key, format!("must be > 0, got {v}")));
+                }
+            }
+            if tg.c0_over_u.is_nan() || tg.c0_over_u < 5.0 {
+                return Err(bad(
+                    "taylor_green.c0_over_u",
+                    format!("{} < 5: not weakly compressible", tg.c0_over_u),
+                ));
+            }
+            let reach = method.reach_over_dx() * 1.25;
+            if !(tg.nx as f64 >= 2.0 * reach && tg.nx <= 400) {
+                return Err(bad(
+                    "taylor_green.nx",
+                    format!("{} is outside [2.5 a_max h/Δx, 400]", tg.nx),
+                ));
+            }
+            super::viscous::check_method(&method)
+                .map_err(|m| case.invalid(&format!("methods.{}", method.id), m))?;
+        }
     }
-    check_lattice(case, &p.column, &p.tank, p.resolution)?;
-    check_wall_layers(case, p.wall_layers, &method)?;
-    if cfl(&method).is_none() {
-        return Err(case.invalid(
-            &format!("methods.{}.step", method.id),
-            "the stability map sweeps the CFL factor of an adaptive step; use kind = \"adaptive\"",
-        ));
+    match &mut method.step {
+        StepControl::Adaptive { cfl, .. } => *cfl = p.cfl,
+        StepControl::Fixed { .. } => {
+            return Err(case.invalid(
+                &format!("methods.{}.step", method.id),
+                "the stability map sweeps the CFL factor of an adaptive step; use kind = \"adaptive\"",
+            ));
+        }
     }
     Ok((p, method))
+}
+
+/// The share of fluid particles [`root_cause`] averages over: the most compressed 5 %.
+const MOST_COMPRESSED: f64 = 0.05;
+
+/// Where a run ended (at its failing step, or at the end): over the most compressed 5 % of the
+/// fluid (at least one particle), the mean compression `ρ/ρ₀ − 1` (`top_compression`), their
+/// mean `a` (`top_a`), and the rest-density bias their kernels have on a perfect lattice of
+/// the run's spacing with the stretch along a lattice axis ([`lattice_bias`], the method
+/// note's worst case; `top_lattice_bias`), and the summation density the round kernel gives at
+/// the same positions (`top_round_compression`, walls included: whether the particles
+/// themselves crowd). Summation density far above the round one is the stretched kernels'
+/// over-count on the disordered positions; both high, the flow compresses.
+fn root_cause(
+    parts: &crate::particles::Particles<2>,
+    rho0: f64,
+    kernel: &AnyKernel<2>,
+    dx: f64,
+) -> [(&'static str, f64); 4] {
+    let nf = parts.n_fluid();
+    let mut order: Vec<usize> = (0..nf).collect();
+    order.sort_by(|&i, &j| parts.rho[j].total_cmp(&parts.rho[i]).then(i.cmp(&j)));
+    let top = &order[..((nf as f64 * MOST_COMPRESSED).ceil() as usize).clamp(1, nf.max(1))];
+    let n = top.len() as f64;
+    let along = Vector::<2>::new(1.0, 0.0);
+    let mean = |f: &dyn Fn(usize) -> f64| top.iter().map(|&i| f(i)).sum::<f64>() / n;
+    let ns = parts.n_sources();
+    let round = |i: usize| {
+        (0..ns)
+            .map(|j| parts.m[j] * kernel.value((parts.x[i] - parts.x[j]).norm()))
+            .sum::<f64>()
+            / rho0
+            - 1.0
+    };
+    [
+        ("top_compression", mean(&|i| parts.rho[i] / rho0 - 1.0)),
+        ("top_a", mean(&|i| parts.a[i])),
+        (
+            "top_lattice_bias",
+            mean(&|i| lattice_bias(kernel, parts.a[i], &along, dx)),
+        ),
+        ("top_round_compression", mean(&round)),
+    ]
 }
 
 /// The failure code of the module doc.
@@ -121,10 +268,10 @@ fn failure_code(reason: &Instability) -> f64 {
 }
 
 /// One letter per failure code for the maps.
-const CODE_LETTER: [&str; 8] = ["✓", "N", "ρ", "L", "W", "Δt", "S", "⏱"];
+pub(super) const CODE_LETTER: [&str; 8] = ["✓", "N", "ρ", "L", "W", "Δt", "S", "⏱"];
 
 /// What each failure code means, for the maps' legends.
-const CODE_MEANING: [&str; 8] = [
+pub(super) const CODE_MEANING: [&str; 8] = [
     "stable",
     "non-finite",
     "compression past the bound",
@@ -136,7 +283,7 @@ const CODE_MEANING: [&str; 8] = [
 ];
 
 /// The CFL factor of a method's adaptive step.
-fn cfl(m: &ResolvedMethod) -> Option<f64> {
+pub(super) fn cfl(m: &ResolvedMethod) -> Option<f64> {
     match m.step {
         StepControl::Adaptive { cfl, .. } => Some(cfl),
         StepControl::Fixed { .. } => None,
@@ -145,7 +292,7 @@ fn cfl(m: &ResolvedMethod) -> Option<f64> {
 
 /// The shortest semi-axis factor `b` a run stepped on: `b(a)` of the largest `a` it reached
 /// (2D), or of the method's cap when the run recorded none.
-fn realised_short_axis(out: &CaseOutput, m: &ResolvedMethod) -> f64 {
+pub(super) fn realised_short_axis(out: &CaseOutput, m: &ResolvedMethod) -> f64 {
     short_axis::<2>(out.get("a_max").unwrap_or(m.a_max()).max(1.0))
 }
 
@@ -165,46 +312,85 @@ impl Study for Stability {
     fn estimate(&self, case: &Case) -> Result<Estimate, InputError> {
         let (p, method) = decode(case)?;
         let dx = p.dx();
-        let n = walled_box_2d(
-            (p.column.width, p.column.height),
-            (p.tank.length, p.tank.height),
-            dx,
-            p.wall_layers as f64,
-        );
-        let t_end = p.t_end_front_scale / p.front_scale();
+        let (n, g) = match p.flow {
+            Flow::DamBreak => (
+                walled_box_2d(
+                    (p.column.width, p.column.height),
+                    (p.tank.length, p.tank.height),
+                    dx,
+                    p.wall_layers as f64,
+                ),
+                p.g,
+            ),
+            Flow::TaylorGreen => ((p.taylor_green.nx * p.taylor_green.nx) as f64, 0.0),
+        };
         Ok(harness::estimate::<2>(
             n,
             dx,
             &method,
             &p.physics(),
-            p.g,
-            t_end,
+            g,
+            p.t_end(),
         ))
     }
 
     fn run_case(&self, case: &Case, progress: &Progress) -> Result<CaseOutput, CaseError> {
         let (p, method) = decode(case).map_err(|e| CaseError::new(&case.label, e.to_string()))?;
         let dx = p.dx();
-        let scene = dam_break::<2>(
-            p.column.width,
-            p.column.height,
-            p.tank.length,
-            p.tank.height,
-            dx,
-            method.h(dx),
-            p.wall_layers,
-            p.rho0,
-            p.g,
-        );
-        let base = RunConfig {
-            wall: p.wall,
-            ..RunConfig::default()
+        let (scene, base) = match p.flow {
+            Flow::DamBreak => (
+                dam_break::<2>(
+                    p.column.width,
+                    p.column.height,
+                    p.tank.length,
+                    p.tank.height,
+                    dx,
+                    method.h(dx),
+                    p.wall_layers,
+                    p.rho0,
+                    p.g,
+                ),
+                RunConfig {
+                    wall: p.wall,
+                    ..RunConfig::default()
+                },
+            ),
+            Flow::TaylorGreen => {
+                let tg = TaylorGreen {
+                    u0: 1.0,
+                    length: 1.0,
+                    nu: 1.0 / p.taylor_green.re,
+                    rho: 1.0,
+                };
+                let mut sc = scene::periodic_box::<2>(
+                    &Vector::<2>::new(1.0, 1.0),
+                    dx,
+                    method.h(dx),
+                    1.0,
+                    0.0,
+                    0,
+                );
+                for i in 0..sc.particles.len() {
+                    sc.particles.v[i] = tg.velocity(&sc.particles.x[i], 0.0);
+                }
+                (sc, RunConfig::default())
+            }
         };
-        let t_end = p.t_end_front_scale / p.front_scale();
+        let t_end = p.t_end();
         let mut run = FlowRun::new(&case.label, &method, scene, base, t_end, progress)?;
         run.advance_to(t_end, |_| {})?;
         let mut out = CaseOutput::default();
         run.record(&mut out);
+        let kernel = method
+            .method
+            .terms()
+            .density
+            .kernel()
+            .build::<2>(method.h(dx))
+            .map_err(|e| CaseError::new(&case.label, e.to_string()))?;
+        for (name, value) in root_cause(run.particles(), p.rho0(), &kernel, dx) {
+            out.metric(name, value);
+        }
         match (run.status(), run.instability()) {
             (CaseStatus::Completed, _) => {
                 out.metric("stable", 1.0);
@@ -225,52 +411,9 @@ impl Study for Stability {
     }
 
     fn summarise(&self, input: &SummaryInput<'_>) -> Result<Summary, CaseError> {
-        let err = |m: String| CaseError::new("summary", m);
+        let cells = cells(input)?;
         let mut summary = Summary::default();
         let mut md = String::new();
-        // (group, row key) → column (cfl) → code; and the largest stable cfl per row.
-        let mut maps: BTreeMap<String, BTreeMap<String, BTreeMap<String, usize>>> = BTreeMap::new();
-        let mut largest: BTreeMap<String, BTreeMap<String, f64>> = BTreeMap::new();
-        // b of each row's largest stable case, from the largest a it reached: the step is
-        // λ_c·b·h/c₀ at most (1 for SPH, and for eSPH with a ≈ 1).
-        let mut axis: BTreeMap<(String, String), f64> = BTreeMap::new();
-        for (case, out) in input.cases.iter().zip(input.outputs) {
-            let (p, m) = decode(case).map_err(|e| err(e.to_string()))?;
-            let code = out.get("failure_code").unwrap_or(f64::NAN) as usize;
-            let row = match m.esph() {
-                None => format!("{} Ma={}", m.id, p.mach),
-                Some(e) => format!(
-                    "{} gain={} a_max={} Ma={} {} {}",
-                    m.id,
-                    e.gain,
-                    e.a_max,
-                    p.mach,
-                    e.pair_rule.name(),
-                    match e.viscosity_mode {
-                        ViscosityMode::Metric => "metric",
-                        ViscosityMode::Isotropic => "isotropic",
-                    }
-                ),
-            };
-            let cfl = cfl(&m).unwrap_or(f64::NAN);
-            maps.entry(case.group.clone())
-                .or_default()
-                .entry(row.clone())
-                .or_default()
-                .insert(format!("{cfl}"), code.min(7));
-            let best = largest
-                .entry(case.group.clone())
-                .or_default()
-                .entry(row.clone())
-                .or_insert(0.0);
-            if code == 0 && cfl > *best {
-                *best = cfl;
-                axis.insert(
-                    (case.group.clone(), row.clone()),
-                    realised_short_axis(out, &m),
-                );
-            }
-        }
         let legend: Vec<String> = CODE_LETTER
             .iter()
             .zip(CODE_MEANING)
@@ -278,7 +421,7 @@ impl Study for Stability {
             .collect();
         let _ = writeln!(
             md,
-            "Cells: {}. Columns are the CFL factor λ_c of Δt ≤ λ_c·b·h/c₀, b the shortest axis of the step.\n",
+            "Cells: {}; `k/n` when k of the n replicas were stable. Columns are the CFL factor λ_c of Δt ≤ λ_c·b·h/c₀, b the shortest axis of the step; the largest stable λ_c and its step Δt·c₀/h = λ_c·b are per replica, shown as mean ± standard deviation over the replicas; b_min·h/Δx = (support/Δx)·b(a_max) is the shortest axis a kernel can reach; `a` is the largest mean a of the cell's λ_c = smallest runs.\n",
             legend.join("; ")
         );
         let mut fig = Figure::new(
@@ -288,54 +431,69 @@ impl Study for Stability {
             Axis::linear("largest stable Δt·c₀/h = λ_c·b", "1"),
         );
         let mut curves: BTreeMap<String, Vec<(f64, f64)>> = BTreeMap::new();
-        for (group, rows) in &maps {
-            let cols: std::collections::BTreeSet<&String> =
-                rows.values().flat_map(|r| r.keys()).collect();
+        let groups: Vec<&String> = {
+            let mut g: Vec<&String> = Vec::new();
+            for c in &cells {
+                if !g.contains(&&c.group) {
+                    g.push(&c.group);
+                }
+            }
+            g
+        };
+        for group in groups {
+            let members: Vec<&Cell> = cells.iter().filter(|c| &c.group == group).collect();
+            let varying = varying_axes(&members);
+            let lambdas = members[0].lambdas();
             let _ = writeln!(
                 md,
-                "### {group}\n\n| case | {} | largest stable λ_c | as Δt·c₀/h |\n| --- |{} --- | --- |",
-                cols.iter()
-                    .map(|c| format!("λ_c = {c}"))
+                "### {group}\n\n| configuration | b_min·h/Δx | {} | largest stable λ_c | as Δt·c₀/h | a |\n| --- | --- |{} --- | --- | --- |",
+                lambdas
+                    .iter()
+                    .map(|l| format!("λ_c = {l}"))
                     .collect::<Vec<_>>()
                     .join(" | "),
-                " --- |".repeat(cols.len())
+                " --- |".repeat(lambdas.len())
             );
-            for (row, cells) in rows {
-                let best = largest[group][row];
-                let line: Vec<&str> = cols
-                    .iter()
-                    .map(|c| cells.get(*c).map_or("–", |&k| CODE_LETTER[k]))
-                    .collect();
-                let step = best
-                    * axis
-                        .get(&(group.clone(), row.clone()))
-                        .copied()
-                        .unwrap_or(1.0);
-                let _ = writeln!(md, "| {row} | {} | {best} | {step:.3} |", line.join(" | "));
-                for (name, value) in [
-                    ("largest_stable_cfl", best),
-                    ("largest_stable_dt_c0_over_h", step),
-                ] {
+            for cell in &members {
+                let label = cell.label(&varying);
+                let limits = cell.limits();
+                let (cfl_mean, cfl_sd) = mean_sd(limits.iter().map(|l| l.0));
+                let (step_mean, step_sd) = mean_sd(limits.iter().map(|l| l.1));
+                let line: Vec<String> = lambdas.iter().map(|&l| cell.entry(l)).collect();
+                let _ = writeln!(
+                    md,
+                    "| {label} | {:.3} | {} | {} | {} | {:.3} |",
+                    cell.support * short_axis::<2>(cell.a_cap),
+                    line.join(" | "),
+                    pm(cfl_mean, cfl_sd, 2),
+                    pm(step_mean, step_sd, 3),
+                    cell.a_stretch()
+                );
+                let case = format!("group={group};{label}");
+                let mut push = |name: &str, value: f64| {
                     summary.metrics.push(Metric {
-                        case: format!("group={group};{row}"),
+                        case: case.clone(),
                         name: name.into(),
                         value,
                     });
+                };
+                push("largest_stable_cfl", cfl_mean);
+                push("largest_stable_dt_c0_over_h", step_mean);
+                if limits.len() > 1 {
+                    push("largest_stable_cfl_sd", cfl_sd);
                 }
                 if group == "sph" || group == "esph" {
-                    let (key, gain) = match row.split_whitespace().collect::<Vec<_>>().as_slice() {
-                        [id, ma] => (format!("{id} {ma}"), 0.0),
-                        [id, g, a, ma, ..] => (
-                            format!("{id} {a} {ma}"),
-                            g.trim_start_matches("gain=").parse().unwrap_or(f64::NAN),
-                        ),
-                        _ => continue,
+                    let key = if cell.stretches {
+                        format!("{} a_max={} Ma={}", cell.method, cell.a_cap, cell.mach)
+                    } else {
+                        format!("{} Ma={}", cell.method, cell.mach)
                     };
-                    curves.entry(key).or_default().push((gain, step));
+                    curves.entry(key).or_default().push((cell.gain, step_mean));
                 }
             }
             md.push('\n');
         }
+        root_cause_table(&cells, &mut md);
         for (label, mut pts) in curves {
             pts.sort_by(|a, b| a.0.total_cmp(&b.0));
             fig.push(if pts.len() == 1 {
@@ -345,71 +503,8 @@ impl Study for Stability {
             });
         }
         summary.figures = vec![fig];
-        summary.heat_maps = vec![step_map(input)?];
+        summary.heat_maps = heat_maps(&cells);
         summary.markdown = md;
         Ok(summary)
     }
-}
-
-/// The `esph` group as a heat map over (gain, a_max): colour = the largest stable step
-/// λ_c·b of the λ_c sweep (b = 1/a of the largest a the run reached), letter = why the next larger λ_c failed (grey cells, none
-/// stable: why the smallest failed), `+` when every swept λ_c is stable (the limit lies
-/// above the sweep).
-fn step_map(input: &SummaryInput<'_>) -> Result<HeatMap, CaseError> {
-    // (gain, a_max) → runs of the λ_c sweep as (λ_c, failure code, b of the run's largest a).
-    type Runs = Vec<(f64, usize, f64)>;
-    let mut cells: BTreeMap<(String, String), Runs> = BTreeMap::new();
-    for (case, out) in input.group("esph") {
-        let (_, m) = decode(case).map_err(|e| CaseError::new("summary", e.to_string()))?;
-        let Some(e) = m.esph() else { continue };
-        let code = (out.get("failure_code").unwrap_or(f64::NAN) as usize).min(7);
-        let key = (format!("{}", e.gain), format!("{}", e.a_max));
-        let cfl = cfl(&m).unwrap_or(f64::NAN);
-        cells
-            .entry(key)
-            .or_default()
-            .push((cfl, code, realised_short_axis(out, &m)));
-    }
-    let sorted = |pick: fn(&(String, String)) -> &String| {
-        let mut v: Vec<String> = cells.keys().map(|k| pick(k).clone()).collect();
-        v.sort_by(|a, b| {
-            a.parse::<f64>()
-                .unwrap_or(0.0)
-                .total_cmp(&b.parse().unwrap_or(0.0))
-        });
-        v.dedup();
-        v
-    };
-    let (gains, caps) = (sorted(|k| &k.0), sorted(|k| &k.1));
-    let mut h = HeatMap::new(
-        "stable_step_map",
-        "eSPH: largest stable step over gain × a_max (letter: why the next λ_c failed)",
-        ("eSPH gain", gains.clone()),
-        ("a_max", caps.clone()),
-        "largest stable Δt·c₀/h = λ_c·b [1]",
-    );
-    h.marks = CODE_LETTER
-        .iter()
-        .zip(CODE_MEANING)
-        .skip(1)
-        .map(|(l, m)| (l.to_string(), m.to_string()))
-        .chain([("+".to_string(), "stable at every λ_c swept".to_string())])
-        .collect();
-    for ((gain, cap), mut runs) in cells {
-        runs.sort_by(|a, b| a.0.total_cmp(&b.0));
-        let stable = runs.iter().rposition(|r| r.1 == 0);
-        let value = stable.map_or(f64::NAN, |k| runs[k].0 * runs[k].2);
-        let mark = match stable {
-            Some(k) if k + 1 == runs.len() => "+".to_string(),
-            Some(k) => CODE_LETTER[runs[k + 1].1].to_string(),
-            None => CODE_LETTER[runs[0].1].to_string(),
-        };
-        h.cells.push(HeatCell {
-            x: gains.iter().position(|g| *g == gain).unwrap_or(0),
-            y: caps.iter().position(|c| *c == cap).unwrap_or(0),
-            value,
-            mark: Some(mark),
-        });
-    }
-    Ok(h)
 }

@@ -689,3 +689,68 @@ fn continuity_density_keeps_an_inviscid_acoustic_wave_bounded() {
         );
     }
 }
+
+/// eSPH's stretch with a fixed time scale τ (`EsphTerms::time_scale`): in a lattice drifting
+/// at `U`, every kernel gets `a = f₂(k)`, `k = gain·U·τ/(2h)`, whatever the CFL factor, and the
+/// step is the CFL limit on that shape's short axis (`step_axis = "own_shapes"`) or on
+/// `b(a_max)·h` (`"cap"`); with `τ = Δt` (Kim 2011's rule) the shape follows the step.
+#[test]
+fn a_fixed_stretch_time_scale_keeps_the_shapes_when_the_step_changes() {
+    use esph::smoothing::stretch::stretch_factor_2d;
+    let (dx, h, c0, u) = (0.05, 0.1, 20.0, 1.0);
+    let drift = || {
+        let mut s = scene::periodic_box::<2>(&Vector::<2>::new(1.0, 1.0), dx, h, RHO0, 0.0, 3);
+        for v in &mut s.particles.v {
+            *v = Vector::<2>::new(u, 0.0);
+        }
+        s
+    };
+    let first_step = |cfl: f64, gain: f64, tau: Option<f64>, axis: StepAxis| {
+        let mut e = EsphTerms::from_sph(
+            SphTerms {
+                eos: tait(c0),
+                ..SphTerms::default()
+            },
+            esph::smoothing::Stretch { gain, a_max: 1.8 },
+        );
+        e.time_scale = tau;
+        e.step_axis = axis;
+        let config = RunConfig {
+            step: StepControl::Adaptive {
+                cfl,
+                viscous: 0.125,
+                force: 0.25,
+            },
+            ..RunConfig::default()
+        };
+        let mut sim = Simulation::new(Method::Esph(e), drift(), config).unwrap();
+        let d = sim.step().unwrap();
+        (d.dt, d.a_max)
+    };
+    let k = 0.8;
+    let tau = 2.0 * k * h / u;
+    let a_k = stretch_factor_2d(k);
+    for cfl in [0.1, 0.25, 0.5] {
+        let (dt, a) = first_step(cfl, 1.0, Some(tau), StepAxis::OwnShapes);
+        assert!((a - a_k).abs() < 1e-12, "cfl {cfl}: a {a}, expected {a_k}");
+        let own = cfl * h / a_k / (c0 + u);
+        assert!((dt / own - 1.0).abs() < 1e-12, "cfl {cfl}: dt {dt}, {own}");
+        let (dt_cap, a_cap) = first_step(cfl, 1.0, Some(tau), StepAxis::Cap);
+        assert_eq!(a_cap, a, "the step rule does not change the shapes");
+        let cap = cfl * h / 1.8 / (c0 + u);
+        assert!(
+            (dt_cap / cap - 1.0).abs() < 1e-12,
+            "cfl {cfl}: {dt_cap}, {cap}"
+        );
+    }
+    // τ = Δt: the same gain stretches more at the larger step.
+    let (_, a_small) = first_step(0.25, 200.0, None, StepAxis::OwnShapes);
+    let (_, a_large) = first_step(0.5, 200.0, None, StepAxis::OwnShapes);
+    assert!(a_large > a_small + 0.05, "{a_small} {a_large}");
+    // A time scale must be positive.
+    let e = EsphTerms {
+        time_scale: Some(0.0),
+        ..EsphTerms::default()
+    };
+    assert!(Simulation::new(Method::Esph(e), drift(), RunConfig::default()).is_err());
+}
