@@ -30,7 +30,9 @@
 //! the same single axis as the rows of one map.
 
 use super::free_surface::{Column, Tank, check_lattice, check_wall_layers};
-use super::stability_map::{Cell, cells, heat_maps, mean_sd, pm, root_cause_table, varying_axes};
+use super::stability_map::{
+    by_group, cells, heat_maps, mean_sd, pm, root_cause_table, varying_axes,
+};
 use crate::analytic::taylor_green::TaylorGreen;
 use crate::diagnostics::Instability;
 use crate::harness::{self, FlowRun, Physics, ResolvedMethod};
@@ -431,17 +433,7 @@ impl Study for Stability {
             Axis::linear("largest stable Δt·c₀/h = λ_c·b", "1"),
         );
         let mut curves: BTreeMap<String, Vec<(f64, f64)>> = BTreeMap::new();
-        let groups: Vec<&String> = {
-            let mut g: Vec<&String> = Vec::new();
-            for c in &cells {
-                if !g.contains(&&c.group) {
-                    g.push(&c.group);
-                }
-            }
-            g
-        };
-        for group in groups {
-            let members: Vec<&Cell> = cells.iter().filter(|c| &c.group == group).collect();
+        for (group, members) in by_group(&cells) {
             let varying = varying_axes(&members);
             let lambdas = members[0].lambdas();
             let _ = writeln!(

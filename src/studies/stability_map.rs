@@ -130,6 +130,18 @@ pub(super) fn cells(input: &SummaryInput<'_>) -> Result<Vec<Cell>, CaseError> {
     Ok(cells)
 }
 
+/// The cells grouped by sweep group, groups in the order their first cell appears.
+pub(super) fn by_group(cells: &[Cell]) -> Vec<(&str, Vec<&Cell>)> {
+    let mut groups: Vec<(&str, Vec<&Cell>)> = Vec::new();
+    for c in cells {
+        match groups.iter_mut().find(|(g, _)| *g == c.group) {
+            Some((_, members)) => members.push(c),
+            None => groups.push((&c.group, vec![c])),
+        }
+    }
+    groups
+}
+
 /// The axes whose values differ between `cells` (of one group).
 pub(super) fn varying_axes(cells: &[&Cell]) -> Vec<String> {
     let mut out = Vec::new();
@@ -244,33 +256,11 @@ impl Cell {
 /// numbers at the failing step, against the lattice bias their kernels would have at rest.
 pub(super) fn root_cause_table(cells: &[Cell], md: &mut String) {
     let mut rows = Vec::new();
-    for c in cells.iter().filter(|c| c.stretches) {
-        let failed: Vec<&Run> = c
-            .replicas
-            .values()
-            .flatten()
-            .filter(|r| r.code == 2 && r.top[1] >= STRETCHED_AT_FAILURE)
-            .collect();
-        if failed.is_empty() {
-            continue;
+    for (_, members) in by_group(cells) {
+        let varying = varying_axes(&members);
+        for c in members.into_iter().filter(|c| c.stretches) {
+            rows.extend(root_cause_row(c, &varying));
         }
-        let mean = |k: usize| failed.iter().map(|r| r.top[k]).sum::<f64>() / failed.len() as f64;
-        let varying = varying_axes(
-            &cells
-                .iter()
-                .filter(|o| o.group == c.group)
-                .collect::<Vec<_>>(),
-        );
-        rows.push(format!(
-            "| {} | {} | {} | {:.3} | {:.3} | {:+.3} | {:.3} |",
-            c.group,
-            c.label(&varying),
-            failed.len(),
-            mean(0),
-            mean(1),
-            mean(2),
-            mean(3)
-        ));
     }
     if rows.is_empty() {
         return;
@@ -325,12 +315,6 @@ pub(super) fn heat_maps(cells: &[Cell]) -> Vec<HeatMap> {
         .chain([("+".to_string(), "stable at every λ_c swept".to_string())])
         .collect();
     let value_title = "stable Δt·c₀/h = λ_c·b (mean) [1]";
-    let mut groups: Vec<&String> = Vec::new();
-    for c in cells {
-        if !groups.contains(&&c.group) {
-            groups.push(&c.group);
-        }
-    }
     let values_of = |members: &[&Cell], axis: &str| -> Vec<String> {
         let mut v: Vec<String> = Vec::new();
         for c in members {
@@ -352,9 +336,8 @@ pub(super) fn heat_maps(cells: &[Cell]) -> Vec<HeatMap> {
     let mut maps = Vec::new();
     // (axis, its values) → groups that vary over exactly that axis alone.
     type SingleAxis = (String, Vec<String>);
-    let mut rows: Vec<(SingleAxis, Vec<&String>)> = Vec::new();
-    for group in groups {
-        let members: Vec<&Cell> = cells.iter().filter(|c| &c.group == group).collect();
+    let mut rows: Vec<(SingleAxis, Vec<&str>)> = Vec::new();
+    for (group, members) in by_group(cells) {
         match varying_axes(&members).as_slice() {
             [x, y] => {
                 let (xs, ys) = (values_of(&members, x), values_of(&members, y));
@@ -396,7 +379,7 @@ pub(super) fn heat_maps(cells: &[Cell]) -> Vec<HeatMap> {
             .map(|g| {
                 let m = cells
                     .iter()
-                    .find(|c| &c.group == *g)
+                    .find(|c| c.group == *g)
                     .map_or("", |c| &c.method);
                 if x == "method" {
                     g.to_string()
@@ -405,11 +388,7 @@ pub(super) fn heat_maps(cells: &[Cell]) -> Vec<HeatMap> {
                 }
             })
             .collect();
-        let name = groups
-            .iter()
-            .map(|g| g.as_str())
-            .collect::<Vec<_>>()
-            .join("_");
+        let name = groups.join("_");
         let mut h = HeatMap::new(
             format!("stable_step_{name}"),
             format!("Largest stable step over {x}"),
@@ -419,7 +398,7 @@ pub(super) fn heat_maps(cells: &[Cell]) -> Vec<HeatMap> {
         );
         h.marks = marks.clone();
         for (row, g) in groups.iter().enumerate() {
-            for c in cells.iter().filter(|c| &c.group == *g) {
+            for c in cells.iter().filter(|c| c.group == *g) {
                 let (value, mark) = c.heat();
                 h.cells.push(HeatCell {
                     x: xs.iter().position(|v| *v == value_at(c, &x)).unwrap_or(0),
@@ -432,6 +411,31 @@ pub(super) fn heat_maps(cells: &[Cell]) -> Vec<HeatMap> {
         maps.push(h);
     }
     maps
+}
+
+/// A row of [`root_cause_table`] for `c` (labelled with its group's `varying` axes), or
+/// `None` when none of its runs failed by compression while stretched.
+fn root_cause_row(c: &Cell, varying: &[String]) -> Option<String> {
+    let failed: Vec<&Run> = c
+        .replicas
+        .values()
+        .flatten()
+        .filter(|r| r.code == 2 && r.top[1] >= STRETCHED_AT_FAILURE)
+        .collect();
+    if failed.is_empty() {
+        return None;
+    }
+    let mean = |k: usize| failed.iter().map(|r| r.top[k]).sum::<f64>() / failed.len() as f64;
+    Some(format!(
+        "| {} | {} | {} | {:.3} | {:.3} | {:+.3} | {:.3} |",
+        c.group,
+        c.label(varying),
+        failed.len(),
+        mean(0),
+        mean(1),
+        mean(2),
+        mean(3)
+    ))
 }
 
 #[cfg(test)]
