@@ -67,6 +67,15 @@ pub fn take_replica(params: &mut Table) -> Result<u64, String> {
     params.remove(REPLICA_KEY).map_or(Ok(0), |v| replica(&v))
 }
 
+/// Whether a case's parameters name a replica r > 0: a statistical draw of its configuration,
+/// which a study reports in its tables and metrics but leaves out of the figures and
+/// resolution curves that show one run per configuration.
+pub fn is_replica(params: &Table) -> bool {
+    params
+        .get(REPLICA_KEY)
+        .is_some_and(|v| replica(v).is_ok_and(|r| r > 0))
+}
+
 /// The replica a parameter value names.
 pub fn replica(v: &Value) -> Result<u64, String> {
     index(
@@ -154,6 +163,9 @@ mod tests {
             assert!(take(&mut t).unwrap_err().contains("[0, 1000]"), "{bad}");
         }
         let mut t: Table = toml::from_str("replica = 2\nensemble_member = 3").unwrap();
+        assert!(is_replica(&t));
+        assert!(!is_replica(&toml::from_str("replica = 0").unwrap()));
+        assert!(!is_replica(&Table::new()));
         assert_eq!(take_replica(&mut t), Ok(2));
         assert!(!t.contains_key(REPLICA_KEY));
         for bad in ["replica = -1", "replica = 100", "replica = 0.5"] {

@@ -14,7 +14,7 @@
 //! | `tensile` | [`TensileControl::Monaghan2000`], [`TensileControl::Sun2018`], [`TensileControl::BackgroundPressure`] | off |
 //! | `density_diffusion` | [`DensityDiffusion`]: Molteni & Colagrossi 2009, Antuono et al. 2010, Fourtakas et al. 2019 (continuity density only) | off |
 //! | `shifting` | [`Shifting`]: Lind et al. 2012, Sun et al. 2017, with the Marrone et al. 2010 surface detector | off |
-//! | eSPH only | `gain`, `a_max`, `pair_rule`, `viscosity_mode`, `stretch_velocity` | 1, 1.8, average, metric, momentum |
+//! | eSPH only | `gain`, `a_max`, `pair_rule`, `viscosity_mode`, `stretch_velocity` (momentum, transport, relative) | 1, 1.8, average, metric, momentum |
 //!
 //! ```toml
 //! method = "esph"
@@ -242,7 +242,8 @@ pub struct EsphTerms {
     #[serde(default)]
     pub viscosity_mode: ViscosityMode,
     /// Which velocity sets the stretch (absent: the momentum velocity; `transport` needs
-    /// `transport_velocity`).
+    /// `transport_velocity`; `relative`, the velocity relative to the neighbourhood mean, is
+    /// the Galilean-invariant variant, [`StretchVelocity::Relative`]).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub stretch_velocity: Option<StretchVelocity>,
     /// The time scale `τ` of a step-free stretch, `k = gain·|u|τ/(2h)` (absent: `τ = Δt`,

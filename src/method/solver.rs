@@ -124,6 +124,7 @@ struct OptionalTerms<const D: usize> {
     edac: Option<EdacRun>,
     tensile: Option<TensileRun>,
     stretch_transport: bool,
+    stretch_relative: bool,
 }
 
 impl<const D: usize> OptionalTerms<D> {
@@ -172,11 +173,16 @@ impl<const D: usize> OptionalTerms<D> {
                 "stretch_velocity = \"transport\" needs a transport_velocity".into(),
             ));
         }
+        let stretch_relative = match method {
+            Method::Esph(e) => e.stretch_velocity == Some(StretchVelocity::Relative),
+            Method::Sph(_) => false,
+        };
         Ok(Self {
             transport,
             edac,
             tensile,
             stretch_transport,
+            stretch_relative,
         })
     }
 }
@@ -256,6 +262,9 @@ pub struct Solver<const D: usize, S: SolverShape<D>> {
     tensile: Option<TensileRun>,
     /// eSPH shapes from the transport velocity `v + δv` (`stretch_velocity = "transport"`).
     stretch_transport: bool,
+    /// Per fluid particle, `v_i − ū_i` of the last evaluation, the velocity that stretches
+    /// the next one's shapes (`stretch_velocity = "relative"`; empty when off).
+    stretch_relative: Vec<Vector<D>>,
     /// Per fluid particle, `dṽ/dt − dv/dt` of the last force evaluation (empty when off).
     transport_acc: Vec<Vector<D>>,
     /// Per fluid particle, EDAC's `dp/dt` of the last evaluation (empty when off).
@@ -415,6 +424,11 @@ impl<const D: usize, S: SolverShape<D>> Solver<D, S> {
             edac: optional.edac,
             tensile: optional.tensile,
             stretch_transport: optional.stretch_transport,
+            stretch_relative: if optional.stretch_relative {
+                vec![Vector::<D>::zeros(); nf]
+            } else {
+                Vec::new()
+            },
             transport_acc: if optional.transport.is_some() {
                 vec![Vector::<D>::zeros(); nf]
             } else {
@@ -605,6 +619,7 @@ impl<const D: usize, S: SolverShape<D>> Solver<D, S> {
             + (self.drho.capacity() + self.drho_kick.capacity()) * 8
             + (self.dp.capacity() + self.p_mean.capacity()) * 8
             + (self.transport_acc.capacity() + self.transport_dv.capacity()) * v
+            + self.stretch_relative.capacity() * v
             + self.wall_force_chunks.capacity() * 2 * v
             + self.partials.capacity() * std::mem::size_of::<Partial>()
             + self.order.capacity() * 4
@@ -676,7 +691,12 @@ impl<const D: usize, S: SolverShape<D>> Solver<D, S> {
             return limits(self.step_length);
         }
         let nf = self.particles.n_fluid();
-        let stretch_speed = if self.stretch_transport {
+        let stretch_speed = if !self.stretch_relative.is_empty() {
+            self.stretch_relative
+                .par_chunks(CHUNK)
+                .map(|us| us.iter().map(|u| u.norm()).fold(0.0, f64::max))
+                .reduce(|| 0.0, f64::max)
+        } else if self.stretch_transport {
             let (v, dv) = (&self.particles.v[..nf], &self.transport_dv);
             v.par_chunks(CHUNK)
                 .enumerate()
@@ -746,6 +766,9 @@ impl<const D: usize, S: SolverShape<D>> Solver<D, S> {
                 if !self.drho_kick.is_empty() {
                     permute(&mut self.drho_kick, &self.order, &mut self.tmp_s);
                 }
+                if !self.stretch_relative.is_empty() {
+                    permute(&mut self.stretch_relative, &self.order, &mut self.tmp_v);
+                }
                 if !self.transport_dv.is_empty() {
                     permute(&mut self.transport_acc, &self.order, &mut self.tmp_v);
                     permute(&mut self.transport_dv, &self.order, &mut self.tmp_v);
@@ -777,6 +800,7 @@ impl<const D: usize, S: SolverShape<D>> Solver<D, S> {
             let tau = self.stretch_time.unwrap_or(dt);
             let (v, x) = (&self.particles.v, &self.particles.x);
             let (transport, dv) = (self.stretch_transport, &self.transport_dv);
+            let relative = &self.stretch_relative;
             self.shapes[..nf]
                 .par_chunks_mut(CHUNK)
                 .zip(self.particles.a[..nf].par_chunks_mut(CHUNK))
@@ -787,7 +811,13 @@ impl<const D: usize, S: SolverShape<D>> Solver<D, S> {
                         s[k] = match field {
                             Some(f) => S::imposed(f.shape(&x[i], stretch.a_max)),
                             None => {
-                                let u = if transport { v[i] + dv[i] } else { v[i] };
+                                let u = if !relative.is_empty() {
+                                    relative[i]
+                                } else if transport {
+                                    v[i] + dv[i]
+                                } else {
+                                    v[i]
+                                };
                                 S::stretched(&u, tau, h, &stretch)
                             }
                         };
@@ -824,6 +854,9 @@ impl<const D: usize, S: SolverShape<D>> Solver<D, S> {
             )
             .map_err(|e| Instability::Neighbour(e.to_string()))?;
         self.rebuilds += rebuilt as u64;
+        if !self.stretch_relative.is_empty() {
+            self.relative_velocity_pass();
+        }
         let t2 = Instant::now();
         self.times.neighbours += t2 - t1;
 
@@ -1091,6 +1124,35 @@ impl<const D: usize, S: SolverShape<D>> Solver<D, S> {
     /// from the old state (explicit Euler for the acoustic pair) grows every acoustic mode
     /// whose physical or numerical viscosity does not damp it (the same reasoning as EDAC's
     /// pressure, [`Self::edac_pass`]).
+    /// `v_i − ū_i` for the next evaluation's stretch (`stretch_velocity = "relative"`, see
+    /// [`StretchVelocity::Relative`]): the Shepard mean over `i` and its fluid neighbours in
+    /// this evaluation's lists inside the round support `|r| < h`, in list order.
+    fn relative_velocity_pass(&mut self) {
+        let nf = self.particles.n_fluid();
+        let (lists, v, k, h) = (&self.lists, &self.particles.v, &self.k_density, self.h);
+        let w0 = k.value(0.0);
+        self.stretch_relative[..nf]
+            .par_chunks_mut(CHUNK)
+            .enumerate()
+            .for_each(|(c, out)| {
+                let chunk = &lists.chunks[c];
+                for (kk, o) in out.iter_mut().enumerate() {
+                    let i = c * CHUNK + kk;
+                    let (mut sum, mut weight) = (v[i] * w0, w0);
+                    for nb in chunk.of(kk) {
+                        let j = nb.j as usize;
+                        let r = nb.r.norm();
+                        if j < nf && r < h {
+                            let w = k.value(r);
+                            sum += v[j] * w;
+                            weight += w;
+                        }
+                    }
+                    *o = v[i] - sum / weight;
+                }
+            });
+    }
+
     fn continuity_kick_pass<KD: Kernel<D>>(&mut self, kd: &KD) {
         let nf = self.particles.n_fluid();
         let m = &self.particles.m;

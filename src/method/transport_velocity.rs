@@ -131,7 +131,7 @@ impl TransportVelocity {
     }
 }
 
-/// Which velocity sets eSPH's stretch when the transport velocity is on.
+/// Which velocity sets eSPH's stretch.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum StretchVelocity {
@@ -139,8 +139,20 @@ pub enum StretchVelocity {
     #[default]
     Momentum,
     /// The transport velocity `ṽ = v + δv` the particle actually moves with: the literal
-    /// reading of "the focal distance is the distance travelled in one step".
+    /// reading of "the focal distance is the distance travelled in one step" (needs a
+    /// transport velocity).
     Transport,
+    /// The Galilean-invariant variant of issue 14: the velocity relative to the
+    /// neighbourhood's Shepard mean, `u_i = v_i − ū_i`,
+    /// `ū_i = Σ_j W(|r_ij|, h) v_j / Σ_j W(|r_ij|, h)` over `i` itself and its fluid
+    /// neighbours inside the round support `|r_ij| < h` (density kernel, walls left out).
+    /// The mean is taken over the previous evaluation's neighbour lists and velocities (the
+    /// shapes must exist before this evaluation's lists are built), so `u_i` lags one
+    /// evaluation; the first evaluation has none and is isotropic. A uniform stream, or one
+    /// accelerated uniformly, stretches nothing, whatever its speed in the lab frame: a
+    /// kernel stretches along the particle's motion through its neighbours, not through the
+    /// frame.
+    Relative,
 }
 
 /// The run-time form of [`TransportVelocity`].

@@ -39,7 +39,7 @@ use super::free_surface::{
     self, Neighbourhood, Setup, energies, interpolate, percentile, pressure_noise,
     pressure_summary, read_reference, snapshot_picture, wall_positions,
 };
-use crate::harness::{FlowRun, Schedule, slug};
+use crate::harness::{FlowRun, Schedule, ensemble, slug};
 use crate::math::Vector;
 use crate::particles::Particles;
 use crate::report::plot::{Axis, Curve, FieldPicture, Figure};
@@ -203,6 +203,12 @@ fn run_case(d: &Decoded, case: &Case, progress: &Progress) -> Result<CaseOutput,
     let mut out = CaseOutput::default();
     let mut samples = vec![sample(&fluid_positions(run.particles()), s, 0.0)];
     let snapshot_times: Vec<f64> = p.snapshots_front_scale.iter().map(|s| s / ts).collect();
+    // A replica is a statistical draw of its configuration: its metrics, not its pictures.
+    let snapshot_times = if ensemble::is_replica(&case.params) {
+        Vec::new()
+    } else {
+        snapshot_times
+    };
     let mut snapshots = Schedule::at(&snapshot_times);
     let mut sampling = Schedule::every(sample_dt, sample_dt);
     let (ke0, pe0) = energies(run.particles(), s.g);
@@ -464,6 +470,9 @@ impl Study for DamBreak {
                     .map(|(_, r)| (r[0], r[col]))
                     .collect()
             };
+            if ensemble::is_replica(&case.params) {
+                continue;
+            }
             let name = format!("{} H/Δx={}", d.key, s.resolution);
             let z = series("front", 1);
             zfig.push(Curve::line(name.clone(), z.clone()));

@@ -667,7 +667,9 @@ pub fn pressure_summary<P>(
                 .filter(|(_, r)| r[1] as usize == k + 1)
                 .map(|(_, r)| (r[0] * t_scale, r[2] / p_scale))
                 .collect();
-            figures[index].push(Curve::line(format!("{} H/Δx={}", d.key, s.resolution), pts));
+            if !harness::ensemble::is_replica(&case.params) {
+                figures[index].push(Curve::line(format!("{} H/Δx={}", d.key, s.resolution), pts));
+            }
         }
     }
     md.push('\n');

@@ -58,6 +58,9 @@ struct Params {
     re: f64,
     jitter: f64,
     seed: u64,
+    /// A uniform stream `U₀ = advection·U` along x added to the vortex (issue 14's frame
+    /// test): the exact flow is the vortex advected, `v(x, t) = v_TG(x − U₀t, t) + U₀`.
+    advection: f64,
     c0_over_u: f64,
     t_end: f64,
     sample_dt: f64,
@@ -89,6 +92,12 @@ fn setup(case: &Case) -> Result<Setup, InputError> {
     }
     if !(0.0..=0.3).contains(&p.jitter) {
         return bad("jitter", format!("{} is outside [0, 0.3]", p.jitter));
+    }
+    if !(0.0..=2.0).contains(&p.advection) {
+        return bad(
+            "advection",
+            format!("{} is outside [0, 2] (U₀/U)", p.advection),
+        );
     }
     if p.c0_over_u.is_nan() || p.c0_over_u < 5.0 {
         return bad(
@@ -124,17 +133,27 @@ fn metric_mode(m: &ResolvedMethod) -> bool {
         .is_some_and(|e| e.viscosity_mode == ViscosityMode::Metric)
 }
 
-/// `(Σ|v − v_exact|, Σ|v_exact|, Σ ∇vᵀM⁻¹∇v, Σ|∇v|², Σ a², Σ b²)` at time `t`.
-fn sample(tg: &TaylorGreen, x: &[Vector<2>], v: &[Vector<2>], a: &[f64], t: f64) -> [f64; 6] {
+/// `(Σ|v − v_exact|, Σ|v_exact − U₀|, Σ ∇vᵀM⁻¹∇v, Σ|∇v|², Σ a², Σ b²)` at time `t`, the
+/// vortex advected by `drift = U₀` (its exact field at `x − U₀t`); the stretch direction of
+/// the anisotropy prediction is the lab-frame velocity, the momentum rule's.
+fn sample(
+    tg: &TaylorGreen,
+    x: &[Vector<2>],
+    v: &[Vector<2>],
+    a: &[f64],
+    t: f64,
+    drift: Vector<2>,
+) -> [f64; 6] {
     let k = 2.0 * PI / tg.length;
     let amp = tg.u0 * (tg.decay_rate() * t).exp();
     let mut s = [0.0; 6];
     for i in 0..x.len() {
-        let e = tg.velocity(&x[i], t);
-        s[0] += (v[i] - e).norm();
+        let xc = x[i] - drift * t;
+        let e = tg.velocity(&xc, t);
+        s[0] += (v[i] - drift - e).norm();
         s[1] += e.norm();
-        let (sx, cx) = (k * x[i][0]).sin_cos();
-        let (sy, cy) = (k * x[i][1]).sin_cos();
+        let (sx, cx) = (k * xc[0]).sin_cos();
+        let (sy, cy) = (k * xc[1]).sin_cos();
         // Rows: ∇u, ∇v (exact).
         let gu = Vector::<2>::new(amp * k * sx * sy, -amp * k * cx * cy);
         let gv = Vector::<2>::new(amp * k * cx * cy, -amp * k * sx * sy);
@@ -168,8 +187,9 @@ fn run(case: &Case, s: &Setup, progress: &Progress) -> Result<CaseOutput, CaseEr
     let h = s.method.h(dx);
     let mut sc =
         scene::periodic_box::<2>(&Vector::<2>::new(1.0, 1.0), dx, h, 1.0, p.jitter, p.seed);
+    let drift = Vector::<2>::new(p.advection * u0, 0.0);
     for i in 0..sc.particles.len() {
-        sc.particles.v[i] = tg.velocity(&sc.particles.x[i], 0.0);
+        sc.particles.v[i] = tg.velocity(&sc.particles.x[i], 0.0) + drift;
     }
     let mut run = FlowRun::new(
         label,
@@ -181,12 +201,19 @@ fn run(case: &Case, s: &Setup, progress: &Progress) -> Result<CaseOutput, CaseEr
     )?
     .max_steps(p.max_steps);
     let nf = run.particles().n_fluid();
+    // The vortex's kinetic energy and peak speed in the frame moving with the stream (the
+    // periodic box conserves momentum, so the stream stays U₀).
     let ke = |pt: &Particles<2>| {
         (0..nf)
-            .map(|i| 0.5 * pt.m[i] * pt.v[i].norm_squared())
+            .map(|i| 0.5 * pt.m[i] * (pt.v[i] - drift).norm_squared())
             .sum::<f64>()
     };
-    let vmax = |pt: &Particles<2>| pt.v[..nf].iter().map(|v| v.norm()).fold(0.0, f64::max);
+    let vmax = |pt: &Particles<2>| {
+        pt.v[..nf]
+            .iter()
+            .map(|v| (v - drift).norm())
+            .fold(0.0, f64::max)
+    };
     let ke0 = ke(run.particles());
     let vmax0 = vmax(run.particles());
     let mut out = CaseOutput::default();
@@ -213,7 +240,7 @@ fn run(case: &Case, s: &Setup, progress: &Progress) -> Result<CaseOutput, CaseEr
         ts.push(t);
         lnke.push(e.ln());
         let pt = run.particles();
-        let s = sample(&tg, &pt.x[..nf], &pt.v[..nf], &pt.a[..nf], t);
+        let s = sample(&tg, &pt.x[..nf], &pt.v[..nf], &pt.a[..nf], t, drift);
         for (acc, v) in sums.iter_mut().zip(s) {
             *acc += v;
         }
@@ -310,6 +337,12 @@ struct Row<'a> {
     method: ResolvedMethod,
     key: String,
     out: &'a CaseOutput,
+    /// A case judged by a pairing of its own, not by the per-case verdict or the literal
+    /// comparison (whose labels name neither seed nor stream): one of a group's seeds
+    /// (`seed` swept, paired by the summary's pick rules, `studies/summary.toml`) or of the
+    /// frame test (`advection` swept, paired with the same case at rest). Left out of the
+    /// figures, which show one run per configuration.
+    seeded: bool,
 }
 
 impl Row<'_> {
@@ -346,6 +379,7 @@ fn summarise(input: &SummaryInput<'_>) -> Result<Summary, CaseError> {
                 p: s.p,
                 method: s.method,
                 out: o,
+                seeded: c.swept.iter().any(|(k, _)| k == "seed" || k == "advection"),
             })
         })
         .collect::<Result<_, _>>()
@@ -366,17 +400,18 @@ fn summarise(input: &SummaryInput<'_>) -> Result<Summary, CaseError> {
     );
     let _ = writeln!(
         md,
-        "| method | Re | jitter | nx | t_end | status | ν_eff/ν | Λ | E/E_exact | max\\|v\\|/exact | worst \\|max\\|v\\|/exact − 1\\| | L1 | ā | clamped | ν_∥/ν | ν_⊥/ν | predicted ν_eff/ν | pairs | verdict |\n| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"
+        "| method | Re | jitter | seed | nx | t_end | status | ν_eff/ν | Λ | E/E_exact | max\\|v\\|/exact | worst \\|max\\|v\\|/exact − 1\\| | L1 | ā | clamped | ν_∥/ν | ν_⊥/ν | predicted ν_eff/ν | pairs | verdict |\n| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"
     );
     for r in &rows {
         let status = r.out.status.table_cell("t", "");
         let mut verdict = String::from("—");
-        if r.is_esph() {
+        if r.is_esph() && !r.seeded {
             let sph: Vec<(f64, f64, f64)> = {
                 let mut v: Vec<(f64, f64, f64)> = rows
                     .iter()
                     .filter(|q| {
-                        q.method.id == r.p.sph_reference
+                        !q.seeded
+                            && q.method.id == r.p.sph_reference
                             && q.p.re == r.p.re
                             && q.p.jitter == r.p.jitter
                             && q.p.t_end == r.p.t_end
@@ -448,10 +483,11 @@ fn summarise(input: &SummaryInput<'_>) -> Result<Summary, CaseError> {
         }
         let _ = writeln!(
             md,
-            "| {} | {} | {} | {} | {} | {status} | {} [{}, {}] | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {verdict} |",
+            "| {} | {} | {} | {} | {} | {} | {status} | {} [{}, {}] | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {verdict} |",
             r.key,
             r.p.re,
             r.p.jitter,
+            r.p.seed,
             r.p.nx,
             r.p.t_end,
             fmt_sig(get(r.out, "nu_ratio"), 4),
@@ -471,13 +507,17 @@ fn summarise(input: &SummaryInput<'_>) -> Result<Summary, CaseError> {
         );
     }
 
-    // Literal eSPH (gain 1) against SPH-Müller on the same particles.
-    for r in rows
-        .iter()
-        .filter(|r| r.is_esph() && r.method.gain() == 1.0)
-    {
+    // Literal eSPH (gain 1, the shape following the step) against SPH-Müller on the same
+    // particles.
+    for r in rows.iter().filter(|r| {
+        !r.seeded
+            && r.method
+                .esph()
+                .is_some_and(|e| e.gain == 1.0 && e.time_scale.is_none())
+    }) {
         if let Some(q) = rows.iter().find(|q| {
-            q.method.id == r.p.sph_reference
+            !q.seeded
+                && q.method.id == r.p.sph_reference
                 && q.p.nx == r.p.nx
                 && q.p.re == r.p.re
                 && q.p.jitter == r.p.jitter
@@ -490,6 +530,51 @@ fn summarise(input: &SummaryInput<'_>) -> Result<Summary, CaseError> {
                 name: "literal_minus_sph".into(),
                 value: get(r.out, "nu_ratio") - get(q.out, "nu_ratio"),
             });
+        }
+    }
+
+    // The frame test: each advected case against the same case at rest.
+    let advected: Vec<&Row<'_>> = rows.iter().filter(|r| r.p.advection > 0.0).collect();
+    if !advected.is_empty() {
+        let md = &mut s.markdown;
+        let _ = writeln!(
+            md,
+            "\n### Frame: the vortex advected by a uniform stream U₀ against the vortex at rest\n\nThe same lattice and seed, the stream added to the initial velocity; ν_eff/ν from the kinetic energy in the frame moving with the stream. A Galilean-invariant method decays alike in both frames (up to the step, which the CFL limit shortens with the faster lab-frame speeds).\n\n| method | nx | U₀/U | ν_eff/ν at rest | advected | shift | mean a at rest | advected | status advected |\n| --- | --- | --- | --- | --- | --- | --- | --- | --- |"
+        );
+        for r in advected {
+            let Some(q) = rows.iter().find(|q| {
+                q.p.advection == 0.0
+                    && q.key == r.key
+                    && q.p.nx == r.p.nx
+                    && q.p.re == r.p.re
+                    && q.p.jitter == r.p.jitter
+                    && q.p.seed == r.p.seed
+                    && q.p.t_end == r.p.t_end
+            }) else {
+                continue;
+            };
+            let shift = get(r.out, "nu_ratio") - get(q.out, "nu_ratio");
+            s.metrics.push(Metric {
+                case: format!(
+                    "group=frame;method={};nx={};advection={}",
+                    r.key, r.p.nx, r.p.advection
+                ),
+                name: "frame_shift".into(),
+                value: shift,
+            });
+            let _ = writeln!(
+                md,
+                "| {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+                r.key,
+                r.p.nx,
+                r.p.advection,
+                fmt_sig(get(q.out, "nu_ratio"), 4),
+                fmt_sig(get(r.out, "nu_ratio"), 4),
+                fmt_sig(shift, 3),
+                fmt_sig(get(q.out, "a_mean"), 3),
+                fmt_sig(get(r.out, "a_mean"), 3),
+                r.out.status.table_cell("t", ""),
+            );
         }
     }
 
@@ -514,6 +599,13 @@ fn summarise(input: &SummaryInput<'_>) -> Result<Summary, CaseError> {
             if d.abs() <= bound { "yes" } else { "**no**" }
         );
     }
+
+    // From here on (convergence and figures) one run per configuration: the seeded groups'
+    // draws are the summary's statistics and the frame table's pairs.
+    let rows: Vec<Row<'_>> = rows.into_iter().filter(|r| !r.seeded).collect();
+    let mut keys: Vec<String> = rows.iter().map(|r| r.key.clone()).collect();
+    keys.sort();
+    keys.dedup();
 
     // SPH approaching 1: |ν_eff/ν − 1| at the finest over the coarsest resolution.
     let ids = |esph: bool| {
@@ -767,11 +859,19 @@ mod tests {
         let x: Vec<Vector<2>> =
             crate::scene::lattice(&Vector::<2>::zeros(), &Vector::<2>::new(1.0, 1.0), 0.05);
         let v: Vec<Vector<2>> = x.iter().map(|p| tg.velocity(p, 0.0)).collect();
-        let s = sample(&tg, &x, &v, &vec![1.0; x.len()], 0.0);
+        let still = Vector::<2>::zeros();
+        let s = sample(&tg, &x, &v, &vec![1.0; x.len()], 0.0, still);
         assert!(s[0] < 1e-12);
         assert!((s[2] / s[3] - 1.0).abs() < 1e-12);
+        // The vortex carried by a stream, sampled in the stream's frame, is the vortex at rest.
+        let drift = Vector::<2>::new(0.7, 0.0);
+        let moving: Vec<Vector<2>> = v.iter().map(|u| u + drift).collect();
+        let carried = sample(&tg, &x, &moving, &vec![1.0; x.len()], 0.0, drift);
+        for (a, b) in carried.iter().zip(&s) {
+            assert!((a - b).abs() <= 1e-12 * b.abs().max(1.0), "{a} vs {b}");
+        }
         // A uniform stretch: the prediction lies between b² and a².
-        let s = sample(&tg, &x, &v, &vec![1.5; x.len()], 0.0);
+        let s = sample(&tg, &x, &v, &vec![1.5; x.len()], 0.0, still);
         let r = s[2] / s[3];
         assert!(r > 1.0 / 2.25 && r < 2.25, "{r}");
     }

@@ -18,6 +18,12 @@
 //! pass, fails when none of it does, and is inconclusive when it straddles the target (for
 //! a ratio `u` combines both sides' spreads in quadrature, to first order).
 //!
+//! A `paired` test judges the pair a `[[picks]]` rule chose ([`super::best_of`]) on that
+//! rule's fresh judge seeds: the geometric-mean ratio eSPH/SPH of the metric with its 95 %
+//! Student-t interval from the per-seed log-ratios, *supported* when the interval, after
+//! Holm's correction across every paired test of the summary, lies on the claim's side of the
+//! margin, *not supported* when it lies on the wrong side, *inconclusive* when it straddles it.
+//!
 //! A claim is **not supported** as soon as one of its tests fails, **supported** when every
 //! test ran and passed, and **inconclusive** otherwise (no test ran, or some passed and others
 //! could not run): partial evidence for a claim is reported as such, never as support.
@@ -25,6 +31,7 @@
 //! Entry points: [`ClaimSpec`], [`TestSpec`], [`evaluate`], [`ClaimResult`], [`Verdict`].
 
 use super::StudyData;
+use super::best_of::{ALPHA_ONE_SIDED, Paired, Pick, holm};
 use crate::report::document::{Block, Cell, Table, Tone};
 use crate::report::fmt_sig;
 use crate::study::Metric;
@@ -44,6 +51,10 @@ pub enum Compare {
     Ratio,
     /// aggregate(metric @ cases).
     Value,
+    /// The paired log-ratio eSPH/SPH of a pick's chosen pair on its judge seeds, with a
+    /// 95 % interval and Holm's correction across every paired test (see
+    /// [`super::best_of`]).
+    Paired,
 }
 
 /// One `[[claims.tests]]` entry.
@@ -65,8 +76,12 @@ pub struct TestSpec {
     /// Case selector (`value`).
     #[serde(default)]
     pub cases: Option<String>,
-    /// How the selected values are combined (not `each`).
-    pub aggregate: Aggregate,
+    /// The `[[picks]]` entry whose pair a `paired` test judges.
+    #[serde(default)]
+    pub pick: Option<String>,
+    /// How the selected values are combined (not `each`; `ratio` and `value` only).
+    #[serde(default)]
+    pub aggregate: Option<Aggregate>,
     /// The rule the number must satisfy for the test to pass.
     pub rule: Rule,
     /// Target of the rule.
@@ -138,13 +153,47 @@ impl TestSpec {
                     "`value` takes a `cases` selector (and no `sph` / `esph`)",
                 );
             }
+            Compare::Paired
+                if self.pick.is_none()
+                    || self.sph.is_some()
+                    || self.esph.is_some()
+                    || self.cases.is_some() =>
+            {
+                return e(
+                    "compare",
+                    "`paired` takes a `pick` (its chosen pair and judge seeds) and no case selectors",
+                );
+            }
+            Compare::Ratio | Compare::Value if self.pick.is_some() => {
+                return e("pick", "only a `paired` test judges a pick");
+            }
             _ => {}
         }
-        if self.aggregate == Aggregate::Each {
-            return e(
-                "aggregate",
-                "a test needs one number: max | min | max_abs | mean | sum",
-            );
+        match (self.compare, self.aggregate) {
+            (Compare::Paired, Some(_)) => {
+                return e(
+                    "aggregate",
+                    "a paired test takes the mean log-ratio over its seeds: no `aggregate`",
+                );
+            }
+            (Compare::Paired, None) => {
+                if !matches!(self.rule, Rule::Le | Rule::Ge) || self.spread.is_some() {
+                    return e(
+                        "rule",
+                        "a paired test is judged by `<=` or `>=` against its margin, with no `spread`",
+                    );
+                }
+                if self.target.is_nan() || self.target <= 0.0 {
+                    return e("target", "a ratio margin must be > 0");
+                }
+            }
+            (_, None | Some(Aggregate::Each)) => {
+                return e(
+                    "aggregate",
+                    "a test needs one number: max | min | max_abs | mean | sum",
+                );
+            }
+            _ => {}
         }
         let needs_tol = matches!(self.rule, Rule::Within | Rule::RelWithin);
         if needs_tol != self.tolerance.is_some() {
@@ -187,14 +236,15 @@ impl TestSpec {
 
     /// `neighbours: eSPH/SPH (sum)`.
     pub fn comparison_text(&self) -> String {
+        let agg = self.aggregate.map_or("", agg_name);
         match self.compare {
-            Compare::Ratio => format!(
-                "{}(`{}` @ esph) / {}(@ sph)",
-                agg_name(self.aggregate),
+            Compare::Ratio => format!("{agg}(`{}` @ esph) / {agg}(@ sph)", self.metric),
+            Compare::Value => format!("{agg}(`{}`)", self.metric),
+            Compare::Paired => format!(
+                "paired `{}` eSPH/SPH, pick `{}`",
                 self.metric,
-                agg_name(self.aggregate)
+                self.pick.as_deref().unwrap_or_default()
             ),
-            Compare::Value => format!("{}(`{}`)", agg_name(self.aggregate), self.metric),
         }
     }
 }
@@ -231,6 +281,9 @@ pub struct TestResult {
     pub verdict: Verdict,
     /// The numbers behind the value, or why it is inconclusive.
     pub note: String,
+    /// A paired test's 95 % interval of the ratio and its Holm-adjusted p-value of the
+    /// claim's side.
+    pub interval: Option<(f64, f64, f64)>,
 }
 
 /// One evaluated claim.
@@ -265,6 +318,7 @@ fn evaluate_test(
         value: f64::NAN,
         verdict: Verdict::Inconclusive,
         note,
+        interval: None,
     };
     let Some(d) = data.get(&t.study) else {
         let why = if registered.contains(&t.study.as_str()) {
@@ -274,6 +328,7 @@ fn evaluate_test(
         };
         return inconclusive(why);
     };
+    let agg = t.aggregate.unwrap_or(Aggregate::Max);
     let outcomes = CaseOutcomes::from_metrics(
         &d.metrics,
         crate::studies::find(&t.study).map_or(&[], |s| s.outcome_metrics()),
@@ -299,15 +354,13 @@ fn evaluate_test(
         }
     };
     let (value, note) = match t.compare {
+        Compare::Paired => return inconclusive("a paired test is judged by its pick".into()),
         Compare::Value => {
             let sel = t.cases.as_deref().unwrap_or_default();
             match pick(sel) {
                 Ok(v) => {
-                    let x = aggregate(t.aggregate, v.iter().copied());
-                    (
-                        x,
-                        format!("{} over {} case(s)", agg_name(t.aggregate), v.len()),
-                    )
+                    let x = aggregate(agg, v.iter().copied());
+                    (x, format!("{} over {} case(s)", agg_name(agg), v.len()))
                 }
                 Err(e) => return inconclusive(e),
             }
@@ -319,15 +372,15 @@ fn evaluate_test(
             );
             match (pick(s), pick(e)) {
                 (Ok(vs), Ok(ve)) => {
-                    let a = aggregate(t.aggregate, vs.iter().copied());
-                    let b = aggregate(t.aggregate, ve.iter().copied());
+                    let a = aggregate(agg, vs.iter().copied());
+                    let b = aggregate(agg, ve.iter().copied());
                     (
                         b / a,
                         format!(
                             "eSPH {} / SPH {} ({} over {} / {} case(s))",
                             fmt_sig(b, 4),
                             fmt_sig(a, 4),
-                            agg_name(t.aggregate),
+                            agg_name(agg),
                             ve.len(),
                             vs.len()
                         ),
@@ -349,6 +402,7 @@ fn evaluate_test(
                 value,
                 verdict: Verdict::NotSupported,
                 note: format!("fails: {why}"),
+                interval: None,
             },
         };
     }
@@ -371,7 +425,7 @@ fn evaluate_test(
             ))
         };
         let u = match t.compare {
-            Compare::Value => spread_of(t.cases.as_deref().unwrap_or_default()),
+            Compare::Value | Compare::Paired => spread_of(t.cases.as_deref().unwrap_or_default()),
             Compare::Ratio => spread_of(t.sph.as_deref().unwrap_or_default())
                 .and_then(|a| spread_of(t.esph.as_deref().unwrap_or_default()).map(|b| a.hypot(b))),
         };
@@ -402,6 +456,7 @@ fn evaluate_test(
             value,
             verdict,
             note,
+            interval: None,
         };
     }
     TestResult {
@@ -413,22 +468,161 @@ fn evaluate_test(
             Verdict::NotSupported
         },
         note,
+        interval: None,
+    }
+}
+
+/// A test on its way to a result: paired tests wait for the family's Holm adjustment.
+enum Stage {
+    /// Judged.
+    Done(TestResult),
+    /// A paired test with its p-values, and its pair's description.
+    Pending(TestSpec, Paired, String),
+}
+
+/// A paired test up to its p-values, or its result when it cannot be judged.
+fn paired_test(
+    t: &TestSpec,
+    picks: &[Pick],
+    registered: &[&str],
+    data: &BTreeMap<String, StudyData>,
+) -> Stage {
+    let result = |verdict: Verdict, note: String| TestResult {
+        spec: t.clone(),
+        value: f64::NAN,
+        verdict,
+        note,
+        interval: None,
+    };
+    let id = t.pick.as_deref().unwrap_or_default();
+    let Some(pick) = picks.iter().find(|p| p.spec.id == id) else {
+        return Stage::Done(result(Verdict::Inconclusive, format!("no pick `{id}`")));
+    };
+    let Some(d) = data.get(&t.study) else {
+        let why = if registered.contains(&t.study.as_str()) {
+            format!("study `{}` not run", t.study)
+        } else {
+            format!("study `{}` not run (not registered yet)", t.study)
+        };
+        return Stage::Done(result(Verdict::Inconclusive, why));
+    };
+    let pair = match pick.pair() {
+        Ok((s, e)) => format!("SPH `{s}`, eSPH `{e}`"),
+        Err(e) => return Stage::Done(result(Verdict::Inconclusive, format!("pick `{id}`: {e}"))),
+    };
+    match pick.paired(d, &t.metric, t.rule, t.target) {
+        Ok(p) => Stage::Pending(t.clone(), p, pair),
+        Err(e) if e.starts_with("did not complete") => Stage::Done(match t.on_incomplete {
+            OnIncomplete::Inconclusive => result(Verdict::Inconclusive, format!("{pair}: {e}")),
+            OnIncomplete::Fail => result(Verdict::NotSupported, format!("fails: {pair}: {e}")),
+        }),
+        Err(e) => Stage::Done(result(Verdict::Inconclusive, format!("{pair}: {e}"))),
+    }
+}
+
+/// A paired test's verdict from its Holm-adjusted (claim side, wrong side) p-values in a
+/// family of `m` paired tests.
+fn judge_paired(
+    t: &TestSpec,
+    p: &Paired,
+    pair: &str,
+    adjusted: (f64, f64),
+    m: usize,
+) -> TestResult {
+    let verdict = if adjusted.0 < ALPHA_ONE_SIDED {
+        Verdict::Supported
+    } else if adjusted.1 < ALPHA_ONE_SIDED {
+        Verdict::NotSupported
+    } else {
+        Verdict::Inconclusive
+    };
+    let seeds: Vec<String> = p
+        .seeds
+        .iter()
+        .map(|(r, s, e)| format!("{r}: {}", fmt_sig(e / s, 3)))
+        .collect();
+    // Seeds that agree to six digits are one outcome repeated, not a sample of the scatter.
+    let flat = if p.hi / p.lo - 1.0 < 1e-6 {
+        "; the judge seeds agree to six digits: their perturbation did not reach this measure, so \
+         the interval is one outcome repeated, not the scatter between discretisations"
+    } else {
+        ""
+    };
+    let note = format!(
+        "{}eSPH/SPH {} (95 % interval {}–{}) over {} judge seeds ({}); Holm-adjusted one-sided \
+         p {} for the claim's side, {} for the wrong side, family of {m}{flat}; {pair}",
+        if verdict == Verdict::Inconclusive {
+            "the interval straddles the margin: "
+        } else {
+            ""
+        },
+        fmt_sig(p.ratio, 4),
+        fmt_sig(p.lo, 3),
+        fmt_sig(p.hi, 3),
+        p.n,
+        seeds.join(", "),
+        fmt_sig(adjusted.0, 2),
+        fmt_sig(adjusted.1, 2),
+    );
+    TestResult {
+        spec: t.clone(),
+        value: p.ratio,
+        verdict,
+        note,
+        interval: Some((p.lo, p.hi, adjusted.0)),
     }
 }
 
 /// Evaluates every claim against the studies' data.
+///
+/// `picks` are the evaluated `[[picks]]` entries the `paired` tests name; Holm's correction
+/// runs over every paired test that produced an interval (the family: claims × flows).
 pub fn evaluate(
     claims: &[ClaimSpec],
+    picks: &[Pick],
     registered: &[&str],
     data: &BTreeMap<String, StudyData>,
 ) -> Vec<ClaimResult> {
-    claims
+    let mut results: Vec<Vec<Stage>> = claims
         .iter()
         .map(|c| {
-            let tests: Vec<TestResult> = c
-                .tests
+            c.tests
                 .iter()
-                .map(|t| evaluate_test(t, registered, data))
+                .map(|t| match t.compare {
+                    Compare::Paired => paired_test(t, picks, registered, data),
+                    _ => Stage::Done(evaluate_test(t, registered, data)),
+                })
+                .collect()
+        })
+        .collect();
+    let family: Vec<&Paired> = results
+        .iter()
+        .flatten()
+        .filter_map(|r| match r {
+            Stage::Pending(_, p, _) => Some(p),
+            Stage::Done(_) => None,
+        })
+        .collect();
+    let claim_side = holm(&family.iter().map(|p| p.p_claim).collect::<Vec<_>>());
+    let wrong_side = holm(&family.iter().map(|p| p.p_wrong).collect::<Vec<_>>());
+    let m = family.len();
+    let mut k = 0;
+    for r in results.iter_mut().flatten() {
+        if let Stage::Pending(t, p, pair) = r {
+            *r = Stage::Done(judge_paired(t, p, pair, (claim_side[k], wrong_side[k]), m));
+            k += 1;
+        }
+    }
+    results
+        .into_iter()
+        .zip(claims)
+        .map(|(tests, c)| {
+            let tests: Vec<TestResult> = tests
+                .into_iter()
+                .filter_map(|r| match r {
+                    Stage::Done(t) => Some(t),
+                    Stage::Pending(..) => None,
+                })
                 .collect();
             let n = tests.len();
             let count = |v: Verdict| tests.iter().filter(|t| t.verdict == v).count();
@@ -444,8 +638,11 @@ pub fn evaluate(
                 .iter()
                 .filter(|t| t.verdict != Verdict::Inconclusive)
                 .map(|t| {
+                    let interval = t.interval.map_or(String::new(), |(lo, hi, _)| {
+                        format!(" [{}, {}]", fmt_sig(lo, 3), fmt_sig(hi, 3))
+                    });
                     format!(
-                        "{} `{}` = {} ({} {})",
+                        "{} `{}` = {}{interval} ({} {})",
                         t.spec.study,
                         t.spec.metric,
                         fmt_sig(t.value, 3),
@@ -521,6 +718,7 @@ pub fn blocks(claims: &[ClaimResult]) -> Vec<Block> {
         "study",
         "comparison",
         "value",
+        "95 % interval (Holm p)",
         "rule",
         "result",
         "numbers",
@@ -543,6 +741,11 @@ pub fn blocks(claims: &[ClaimResult]) -> Vec<Block> {
                     fmt_sig(r.value, 4)
                 }
                 .into(),
+                r.interval
+                    .map_or("—".to_string(), |(lo, hi, p)| {
+                        format!("{}–{} ({})", fmt_sig(lo, 3), fmt_sig(hi, 3), fmt_sig(p, 2))
+                    })
+                    .into(),
                 r.spec.rule_text().into(),
                 Cell::toned(result, r.verdict.tone()),
                 r.note.clone().into(),
@@ -568,6 +771,9 @@ pub fn write_csv(path: &Path, claims: &[ClaimResult]) -> Result<(), String> {
         "rule",
         "verdict",
         "note",
+        "lo",
+        "hi",
+        "p_holm",
     ])
     .map_err(e)?;
     for c in claims {
@@ -580,6 +786,9 @@ pub fn write_csv(path: &Path, claims: &[ClaimResult]) -> Result<(), String> {
             "",
             &c.verdict.to_string(),
             &c.summary,
+            "",
+            "",
+            "",
         ])
         .map_err(e)?;
         for t in &c.tests {
@@ -592,6 +801,12 @@ pub fn write_csv(path: &Path, claims: &[ClaimResult]) -> Result<(), String> {
                 &t.spec.rule_text(),
                 &t.verdict.to_string(),
                 &t.note,
+                &t.interval
+                    .map_or(String::new(), |i| crate::report::fmt_num(i.0)),
+                &t.interval
+                    .map_or(String::new(), |i| crate::report::fmt_num(i.1)),
+                &t.interval
+                    .map_or(String::new(), |i| crate::report::fmt_num(i.2)),
             ])
             .map_err(e)?;
         }
@@ -647,7 +862,8 @@ mod tests {
             sph: Some("m=sph".into()),
             esph: Some("m=esph".into()),
             cases: None,
-            aggregate: Aggregate::Sum,
+            aggregate: Some(Aggregate::Sum),
+            pick: None,
             rule: Rule::Le,
             target,
             tolerance: None,
@@ -655,6 +871,14 @@ mod tests {
             on_incomplete: OnIncomplete::Fail,
             spread: None,
         }
+    }
+
+    fn evaluate_no_picks(
+        claims: &[ClaimSpec],
+        registered: &[&str],
+        data: &BTreeMap<String, StudyData>,
+    ) -> Vec<ClaimResult> {
+        evaluate(claims, &[], registered, data)
     }
 
     fn claim(tests: Vec<TestSpec>) -> ClaimSpec {
@@ -675,10 +899,10 @@ mod tests {
             ("g;m=esph;n=1", "cost", 12.0),
             ("g;m=esph;n=2", "cost", 32.0),
         ]);
-        let r = evaluate(&[claim(vec![ratio_test("s", 1.2)])], &["s"], &d);
+        let r = evaluate_no_picks(&[claim(vec![ratio_test("s", 1.2)])], &["s"], &d);
         assert_eq!(r[0].verdict, Verdict::Supported);
         assert_eq!(r[0].tests[0].value, 44.0 / 40.0);
-        let r = evaluate(&[claim(vec![ratio_test("s", 1.05)])], &["s"], &d);
+        let r = evaluate_no_picks(&[claim(vec![ratio_test("s", 1.05)])], &["s"], &d);
         assert_eq!(r[0].verdict, Verdict::NotSupported);
         assert!(r[0].summary.contains("1.10"), "{}", r[0].summary);
     }
@@ -686,7 +910,7 @@ mod tests {
     #[test]
     fn missing_evidence_is_inconclusive_never_support() {
         let d = data(&[("m=sph", "cost", 1.0), ("m=esph", "cost", 1.0)]);
-        let r = evaluate(
+        let r = evaluate_no_picks(
             &[claim(vec![ratio_test("s", 2.0), ratio_test("flow", 2.0)])],
             &["s"],
             &d,
@@ -698,10 +922,10 @@ mod tests {
         );
         let mut typo = ratio_test("s", 2.0);
         typo.metric = "cots".into();
-        let r = evaluate(&[claim(vec![typo])], &["s"], &d);
+        let r = evaluate_no_picks(&[claim(vec![typo])], &["s"], &d);
         assert_eq!(r[0].verdict, Verdict::Inconclusive);
         assert!(r[0].tests[0].note.contains("no metric `cots`"));
-        let r = evaluate(
+        let r = evaluate_no_picks(
             &[claim(vec![ratio_test("s", 0.5), ratio_test("flow", 2.0)])],
             &["s"],
             &d,
@@ -718,7 +942,7 @@ mod tests {
             ("m=esph", "completed", 0.0),
             ("m=esph", "unstable_t", 2.0),
         ]);
-        let r = evaluate(&[claim(vec![ratio_test("s", 2.0)])], &["s"], &d);
+        let r = evaluate_no_picks(&[claim(vec![ratio_test("s", 2.0)])], &["s"], &d);
         assert_eq!(r[0].verdict, Verdict::NotSupported);
         assert!(
             r[0].tests[0].note.contains("m=esph (unstable at t = 2.00)"),
@@ -727,7 +951,7 @@ mod tests {
         );
         let mut t = ratio_test("s", 2.0);
         t.on_incomplete = OnIncomplete::Inconclusive;
-        let r = evaluate(&[claim(vec![t])], &["s"], &d);
+        let r = evaluate_no_picks(&[claim(vec![t])], &["s"], &d);
         assert_eq!(r[0].verdict, Verdict::Inconclusive);
         assert!(
             r[0].summary.contains("did not complete"),
@@ -748,9 +972,9 @@ mod tests {
                 ("m=esph", "cost_rel_ci", u_esph),
             ]);
             let mut t = ratio_test("s", target);
-            t.aggregate = Aggregate::Max;
+            t.aggregate = Some(Aggregate::Max);
             t.spread = Some("cost_rel_ci".into());
-            let r = evaluate(&[claim(vec![t])], &["s"], &d);
+            let r = evaluate_no_picks(&[claim(vec![t])], &["s"], &d);
             (r[0].tests[0].verdict, r[0].tests[0].note.clone())
         };
         assert_eq!(with(0.0, 0.0, 0.85).0, Verdict::Supported);
@@ -767,9 +991,113 @@ mod tests {
         let d = data(&[("m=sph", "cost", 10.0), ("m=esph", "cost", 8.0)]);
         let mut t = ratio_test("s", 0.85);
         t.spread = Some("cost_rel_ci".into());
-        let r = evaluate(&[claim(vec![t])], &["s"], &d);
+        let r = evaluate_no_picks(&[claim(vec![t])], &["s"], &d);
         assert_eq!(r[0].tests[0].verdict, Verdict::Inconclusive);
         assert!(r[0].tests[0].note.contains("no spread metric"));
+    }
+
+    #[test]
+    fn paired_tests_are_judged_by_their_interval_after_holms_correction() {
+        use crate::summary::best_of::{Better, PickSpec};
+        // Per judge seed: err ratio 0.8·e^{±0.05, 0} (one-sided p ≈ 0.014 against 0.95),
+        // cost ratio exactly 1.2.
+        let mut rows = Vec::new();
+        for seed in 1..=5u64 {
+            let bump = [0.0, 0.0, 0.05, -0.05, 0.0][(seed - 1) as usize];
+            for (m, err, cost, a) in [
+                ("s", 0.1, 10.0, 1.0),
+                ("e", 0.08 * f64::exp(bump), 12.0, 1.4),
+            ] {
+                let case = format!("m={m};seed={seed}");
+                for (n, v) in [
+                    ("err", err),
+                    ("cost", cost),
+                    ("a_mean", a),
+                    ("completed", 1.0),
+                ] {
+                    rows.push(Metric {
+                        case: case.clone(),
+                        name: n.into(),
+                        value: v,
+                    });
+                }
+            }
+        }
+        let d = BTreeMap::from([(
+            "s".to_string(),
+            StudyData {
+                id: "s".into(),
+                metrics: rows,
+                provenance: BTreeMap::new(),
+            },
+        )]);
+        let spec = PickSpec {
+            id: "p".into(),
+            study: "s".into(),
+            objective: "err".into(),
+            better: Better::Lower,
+            cost: "cost".into(),
+            stretch_metric: "a_mean".into(),
+            stretch_min: 1.1,
+            pair_by: "seed".into(),
+            select: vec![1, 2],
+            judge: vec![3, 4, 5],
+            sph: vec!["m=s".into()],
+            esph: vec!["m=e".into()],
+            why: "w".into(),
+        };
+        let picks = [Pick::choose(&spec, d.get("s"))];
+        let test = |metric: &str| TestSpec {
+            study: "s".into(),
+            metric: metric.into(),
+            compare: Compare::Paired,
+            sph: None,
+            esph: None,
+            cases: None,
+            pick: Some("p".into()),
+            aggregate: None,
+            rule: Rule::Le,
+            target: 0.95,
+            tolerance: None,
+            why: "w".into(),
+            on_incomplete: OnIncomplete::Fail,
+            spread: None,
+        };
+        let alone = evaluate(&[claim(vec![test("err")])], &picks, &["s"], &d);
+        let t = &alone[0].tests[0];
+        assert_eq!(t.verdict, Verdict::Supported, "{}", t.note);
+        let (lo, hi, p) = t.interval.unwrap();
+        assert!(
+            lo < 0.8 && 0.8 < hi && hi < 0.95 && p < 0.025,
+            "{:?}",
+            t.interval
+        );
+        // In a family of two, Holm doubles the smallest p: the same interval no longer
+        // clears the margin; the cost test lies wholly on the wrong side.
+        let both = evaluate(
+            &[claim(vec![test("err")]), claim(vec![test("cost")])],
+            &picks,
+            &["s"],
+            &d,
+        );
+        let (t, c) = (&both[0].tests[0], &both[1].tests[0]);
+        assert_eq!(t.verdict, Verdict::Inconclusive, "{}", t.note);
+        assert!(
+            t.note.contains("straddles") && t.note.contains("family of 2"),
+            "{}",
+            t.note
+        );
+        assert_eq!(c.verdict, Verdict::NotSupported, "{}", c.note);
+        assert!((c.value - 1.2).abs() < 1e-12);
+        assert!(c.note.contains("one outcome repeated"), "{}", c.note);
+        assert!(!t.note.contains("one outcome repeated"), "{}", t.note);
+        assert_eq!(both[1].verdict, Verdict::NotSupported);
+        let mut malformed = test("err");
+        malformed.aggregate = Some(Aggregate::Max);
+        assert_eq!(malformed.validate().unwrap_err().0, "aggregate");
+        malformed.aggregate = None;
+        malformed.sph = Some("m=s".into());
+        assert_eq!(malformed.validate().unwrap_err().0, "compare");
     }
 
     #[test]
@@ -781,7 +1109,7 @@ mod tests {
         t.rule = Rule::Within;
         assert_eq!(t.validate().unwrap_err().0, "tolerance");
         let mut t = ratio_test("s", 1.0);
-        t.aggregate = Aggregate::Each;
+        t.aggregate = Some(Aggregate::Each);
         assert_eq!(t.validate().unwrap_err().0, "aggregate");
         let mut t = ratio_test("s", 1.0);
         t.rule = Rule::AbsLe;

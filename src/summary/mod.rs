@@ -35,7 +35,9 @@
 //! ```
 //!
 //! Files written: `report.md`, `claims.csv`
-//! (`claim,study,metric,comparison,value,rule,target,verdict,note`), `pareto.csv`
+//! (`claim,study,metric,comparison,value,rule,verdict,note,lo,hi,p_holm`), `picks.csv`
+//! (`pick,study,side,configuration,objective,cost,a_mean,a_max,chosen,excluded`: every
+//! candidate of every `[[picks]]` rule, [`best_of`]), `pareto.csv`
 //! (`study,entry,method,resolution,cost_metric,cost,error,pareto`), `cost_ratio.csv`
 //! (`study,entry,method,cost_metric,resolution,ratio`), `fig_<entry>_<cost>.svg/.png` with
 //! their `series_*.csv`, and `section.html` (the summary's section of `index.html`, from the
@@ -43,6 +45,7 @@
 //!
 //! Entry points: [`SummarySpec::load`], [`write_summary`], [`StudyData`].
 
+pub mod best_of;
 pub mod claims;
 pub mod cost;
 
@@ -70,6 +73,9 @@ pub struct SummarySpec {
     /// Accuracy-versus-cost chart sets.
     #[serde(default)]
     pub accuracy_cost: Vec<cost::AccuracyCost>,
+    /// The pick rules of best-against-best comparisons.
+    #[serde(default)]
+    pub picks: Vec<best_of::PickSpec>,
     /// The claims of the seed and the tests of each.
     #[serde(default)]
     pub claims: Vec<claims::ClaimSpec>,
@@ -98,6 +104,44 @@ impl SummarySpec {
         for (i, a) in spec.accuracy_cost.iter().enumerate() {
             a.validate()
                 .map_err(|(k, m)| InputError::key(path, format!("accuracy_cost[{i}].{k}"), m))?;
+        }
+        let mut picks = std::collections::HashMap::new();
+        for (i, p) in spec.picks.iter().enumerate() {
+            p.validate()
+                .map_err(|(k, m)| InputError::key(path, format!("picks[{i}].{k}"), m))?;
+            if picks.insert(p.id.as_str(), p.study.as_str()).is_some() {
+                return Err(InputError::key(
+                    path,
+                    format!("picks[{i}].id"),
+                    format!("`{}` is used twice", p.id),
+                ));
+            }
+        }
+        for (i, c) in spec.claims.iter().enumerate() {
+            for (j, t) in c.tests.iter().enumerate() {
+                let Some(id) = &t.pick else { continue };
+                match picks.get(id.as_str()) {
+                    Some(study) if *study == t.study => {}
+                    Some(study) => {
+                        return Err(InputError::key(
+                            path,
+                            format!("claims[{i}].tests[{j}].study"),
+                            format!(
+                                "pick `{id}` chooses among cases of `{study}`, not `{}`",
+                                t.study
+                            ),
+                        ));
+                    }
+                    None => {
+                        let known: Vec<&str> = spec.picks.iter().map(|p| p.id.as_str()).collect();
+                        return Err(InputError::key(
+                            path,
+                            format!("claims[{i}].tests[{j}].pick"),
+                            format!("no [[picks]] entry `{id}` (known: {})", known.join(", ")),
+                        ));
+                    }
+                }
+            }
         }
         let mut ids = std::collections::HashSet::new();
         for (i, c) in spec.claims.iter().enumerate() {
@@ -175,17 +219,23 @@ pub fn write_summary(
             data.insert(id.to_string(), d);
         }
     }
-    let claims = claims::evaluate(&spec.claims, registered, &data);
+    let picks: Vec<best_of::Pick> = spec
+        .picks
+        .iter()
+        .map(|p| best_of::Pick::choose(p, data.get(&p.study)))
+        .collect();
+    let claims = claims::evaluate(&spec.claims, &picks, registered, &data);
     let charts: Vec<cost::Chart> = spec
         .accuracy_cost
         .iter()
         .map(|a| cost::Chart::build(a, data.get(&a.study)))
         .collect();
 
-    let doc = document(registered, &data, &claims, &charts);
+    let doc = document(registered, &data, &claims, &picks, &charts);
     let md = doc.markdown();
     let dir = write_atomically(reports, SUMMARY_DIR, |tmp| {
         claims::write_csv(&tmp.join("claims.csv"), &claims)?;
+        best_of::write_csv(&tmp.join("picks.csv"), &picks)?;
         cost::write_csv(tmp, &charts)?;
         for c in &charts {
             for f in &c.figures {
@@ -203,7 +253,14 @@ pub fn write_summary(
             dir: tmp,
             prefix: &prefix,
         };
-        let files = ["report.md", "claims.csv", "pareto.csv", "cost_ratio.csv"].map(String::from);
+        let files = [
+            "report.md",
+            "claims.csv",
+            "picks.csv",
+            "pareto.csv",
+            "cost_ratio.csv",
+        ]
+        .map(String::from);
         let html = section("summary", &doc, &links, &files, Tone::Plain);
         std::fs::write(tmp.join(SECTION_FILE), html).map_err(|e| format!("{SECTION_FILE}: {e}"))
     })?;
@@ -216,6 +273,7 @@ fn document(
     registered: &[&str],
     data: &BTreeMap<String, StudyData>,
     claims: &[claims::ClaimResult],
+    picks: &[best_of::Pick],
     charts: &[cost::Chart],
 ) -> Document {
     let mut d = Document::default();
@@ -226,6 +284,7 @@ fn document(
          from the studies' `metrics.csv`; none is written by hand."
     )));
     d.blocks.extend(claims::blocks(claims));
+    d.blocks.extend(best_of::blocks(picks));
     d.push(Block::Heading(2, "Reports read".into()));
     let mut t = Table::new(&["study", "profile", "git revision", "date (UTC)"]);
     for id in registered {

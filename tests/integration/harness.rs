@@ -234,6 +234,15 @@ fn a_dam_break_in_another_tank_writes_its_wall_pressure_and_vtk_series() {
             // method is enough (eSPH-δ⁺ at 2× its cost would only lengthen the test).
             "--set",
             "sweep.modern.method=[\"delta_plus_sph\"]",
+            // The best-against-best replicas are statistics for the claims: one case each.
+            "--set",
+            "sweep.best_coarse.method=[\"delta_sph\"]",
+            "--set",
+            "sweep.best_coarse.replica=[1]",
+            "--set",
+            "sweep.best_fine.method=[\"delta_sph\"]",
+            "--set",
+            "sweep.best_fine.replica=[1]",
             "--vtk-every",
             "0.25",
             "--out",

@@ -754,3 +754,110 @@ fn a_fixed_stretch_time_scale_keeps_the_shapes_when_the_step_changes() {
     };
     assert!(Simulation::new(Method::Esph(e), drift(), RunConfig::default()).is_err());
 }
+
+/// The Galilean-invariant stretch (`stretch_velocity = "relative"`, issue 14): a uniform
+/// stream stretches nothing however fast it moves, where the lab-frame rule stretches every
+/// kernel to `a = f₂(k)`; and a Taylor–Green vortex advected at `U₀` gets the kernels of the
+/// one at rest (the same stretch factors, to round-off, after the same fixed steps), where
+/// the lab-frame rule stretches the advected one far more.
+#[test]
+fn the_relative_stretch_velocity_is_galilean_invariant() {
+    use esph::smoothing::stretch::stretch_factor_2d;
+    let (dx, h, c0) = (0.05, 0.15, 20.0);
+    let run = |k: f64, velocity: Option<StretchVelocity>, v: &dyn Fn(&Vector<2>) -> Vector<2>| {
+        let mut s = scene::periodic_box::<2>(&Vector::<2>::new(1.0, 1.0), dx, h, RHO0, 0.0, 3);
+        for (x, vel) in s.particles.x.iter().zip(s.particles.v.iter_mut()) {
+            *vel = v(x);
+        }
+        let mut e = EsphTerms::from_sph(
+            SphTerms {
+                eos: Eos::Linear {
+                    sound: SoundSpeed::Given { c0 },
+                    clamp_negative: false,
+                },
+                density: Density::Continuity {
+                    kernel: KernelKind::WendlandC2,
+                },
+                pressure: Pressure {
+                    form: PressureForm::Monaghan1992,
+                    kernel: KernelKind::WendlandC2,
+                },
+                ..SphTerms::default()
+            },
+            esph::smoothing::Stretch {
+                gain: 1.0,
+                a_max: 1.8,
+            },
+        );
+        // k at |u| = 1: τ = 2kh.
+        e.time_scale = Some(2.0 * k * h);
+        e.stretch_velocity = velocity;
+        let config = RunConfig {
+            step: StepControl::Fixed { dt: 0.1 * h / c0 },
+            ..RunConfig::default()
+        };
+        let mut sim = Simulation::new(Method::Esph(e), s, config).unwrap();
+        for _ in 0..10 {
+            sim.step().unwrap();
+        }
+        let p = sim.particles();
+        let mut a = p.a[..p.n_fluid()].to_vec();
+        a.sort_by(f64::total_cmp);
+        a
+    };
+    let relative = Some(StretchVelocity::Relative);
+    let stream = |_: &Vector<2>| Vector::<2>::new(1.0, 0.5);
+    let k = 0.8;
+    let lab = run(k, None, &stream);
+    let a_k = stretch_factor_2d(k * 1.25f64.sqrt());
+    assert!(
+        lab.iter().all(|a| (a - a_k).abs() < 1e-9),
+        "lab frame: a {} … {}, expected {a_k}",
+        lab[0],
+        lab[lab.len() - 1]
+    );
+    let rel = run(k, relative, &stream);
+    assert!(
+        rel.iter().all(|a| (a - 1.0).abs() < 1e-12),
+        "relative: a up to {}",
+        rel[rel.len() - 1]
+    );
+    // The vortex u = (sin 2πx cos 2πy, −cos 2πx sin 2πy)·0.5, at rest and advected.
+    let vortex = |x: &Vector<2>| {
+        let (sx, cx) = (TAU * x[0]).sin_cos();
+        let (sy, cy) = (TAU * x[1]).sin_cos();
+        Vector::<2>::new(sx * cy, -cx * sy) * 0.5
+    };
+    let u0 = Vector::<2>::new(1.0, 0.0);
+    let advected = |x: &Vector<2>| vortex(x) + u0;
+    // The relative velocity of a smooth field is its curvature over the support,
+    // v_i − ū_i ≈ −(second moment)·∇²v ~ 1e-2·|v| here: it takes k = 40 at |u| = 1 for the
+    // vortex to stretch visibly (measured: k = 0.8 gives a − 1 ≈ 1e-4).
+    let k_vortex = 40.0;
+    let (rest, moving) = (
+        run(k_vortex, relative, &vortex),
+        run(k_vortex, relative, &advected),
+    );
+    let worst = rest
+        .iter()
+        .zip(&moving)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
+    assert!(
+        worst < 1e-6,
+        "advected vortex: stretch factors differ by {worst:e}"
+    );
+    assert!(
+        rest[rest.len() - 1] > 1.05,
+        "the vortex itself stretches: largest a {}",
+        rest[rest.len() - 1]
+    );
+    let (lab_rest, lab_moving) = (run(k, None, &vortex), run(k, None, &advected));
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+    assert!(
+        mean(&lab_moving) > mean(&lab_rest) + 0.1,
+        "the lab-frame rule stretches the advected vortex more: mean a {} against {}",
+        mean(&lab_moving),
+        mean(&lab_rest)
+    );
+}

@@ -198,6 +198,7 @@ fn quick_profiles_run_and_pass() {
     let summary = read(&out.join("summary/report.md"));
     for needle in [
         "## Claims",
+        "## Best against best",
         "## Accuracy versus cost",
         "## eSPH / SPH cost ratio",
     ] {
@@ -210,6 +211,15 @@ fn quick_profiles_run_and_pass() {
         assert!(
             !ran.contains(&study) || !line.contains("no metric"),
             "a claim test of `{study}`, which ran, selects nothing: fix studies/summary.toml\n{line}"
+        );
+    }
+    // Every pick rule's candidates name cases the quick profile ran, one configuration each.
+    let picks = read(&out.join("summary/picks.csv"));
+    assert!(picks.lines().count() > 1, "no pick candidates:\n{picks}");
+    for line in picks.lines().skip(1) {
+        assert!(
+            !line.contains("no metric") && !line.contains("a candidate names one"),
+            "a pick candidate selects no case, or several: fix studies/summary.toml\n{line}"
         );
     }
     accuracy_gate(&out);
