@@ -211,7 +211,7 @@ fn a_cached_result_is_bit_identical_to_a_fresh_one_pictures_included() {
     };
     run("a", &[]);
     let cached = run("a", &[]);
-    assert!(cached.contains("4 of 4 cases cached"), "{cached}");
+    assert!(cached.contains("6 of 6 cases cached"), "{cached}");
     run("b", &["--fresh"]);
     let (a, b) = (d.join("a/dam-break"), d.join("b/dam-break"));
     let mut names: Vec<String> = std::fs::read_dir(&a)

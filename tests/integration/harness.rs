@@ -240,6 +240,8 @@ fn a_dam_break_in_another_tank_writes_its_wall_pressure_and_vtk_series() {
             "--set",
             "sweep.best_coarse.replica=[1]",
             "--set",
+            "sweep.best_coarse.resolution=[30]",
+            "--set",
             "sweep.best_fine.method=[\"delta_sph\"]",
             "--set",
             "sweep.best_fine.replica=[1]",
