@@ -43,6 +43,7 @@ use crate::harness::{FlowRun, Schedule, ensemble, slug};
 use crate::math::Vector;
 use crate::particles::Particles;
 use crate::report::plot::{Axis, Curve, FieldPicture, Figure};
+use crate::scene;
 use crate::study::budget::Estimate;
 use crate::study::{
     Case, CaseError, CaseOutput, InputError, Metric, Progress, Series, Study, Summary, SummaryInput,
@@ -67,7 +68,13 @@ struct Params {
     max_shift_front_scale: f64,
     /// Snapshot times in `T`.
     snapshots_front_scale: Vec<f64>,
+    /// Initial disorder: each fluid coordinate displaced uniformly in `[−jitter, jitter]·Δx`,
+    /// seeded by the case's `replica` (a fresh column per replica, the same for every method).
+    jitter: f64,
 }
+
+/// Seed of the initial disorder of replica `r`: [`JITTER_SEED`]` + r`.
+const JITTER_SEED: u64 = 0xda3b_0000;
 
 /// `n² = H/a`.
 fn n2(s: &Setup) -> f64 {
@@ -101,6 +108,12 @@ fn decode(case: &Case) -> Result<Decoded, InputError> {
                 "must exceed the column width {}, got {}",
                 s.column.width, s.tank.length
             ),
+        ));
+    }
+    if !(0.0..=0.3).contains(&p.jitter) {
+        return Err(case.invalid(
+            "jitter",
+            format!("must be in [0, 0.3] (Δx), got {}", p.jitter),
         ));
     }
     if !(0.0..=0.2).contains(&p.max_shift_front_scale) {
@@ -195,6 +208,15 @@ fn run_case(d: &Decoded, case: &Case, progress: &Progress) -> Result<CaseOutput,
     let err = |m: String| CaseError::new(label, m);
     let dx = s.dx();
     let mut scene = s.scene(d.method.h(dx));
+    if p.jitter > 0.0 {
+        let r = case
+            .params
+            .get(ensemble::REPLICA_KEY)
+            .map_or(Ok(0), ensemble::replica)
+            .map_err(err)?;
+        let n = scene.particles.n_fluid();
+        scene::jitter(&mut scene.particles.x[..n], p.jitter * dx, JITTER_SEED + r);
+    }
     let mut probes = s.probes(&mut scene);
     let (ts, hs, a) = (front_scale(s), height_scale(s), s.column.width);
     let t_end = p.t_end_front_scale / ts;
