@@ -713,6 +713,13 @@ pub fn blocks(claims: &[ClaimResult]) -> Vec<Block> {
     }
     out.push(Block::Table(t));
     out.push(Block::Heading(3, "Tests".into()));
+    out.push(Block::Paragraph(
+        "A paired test's interval is the unadjusted 95 % Student-t interval of its ratio; its \
+         verdict follows the Holm-adjusted one-sided p (in brackets: the claim's side) against \
+         0.025, so an interval that clears the margin can still be inconclusive once the \
+         family of tests is accounted for."
+            .into(),
+    ));
     let mut t = Table::new(&[
         "claim",
         "study",
