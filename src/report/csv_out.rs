@@ -2,7 +2,7 @@
 //! `series_<name>.csv` (the csv crate does the quoting; numbers are written by [`fmt_num`] so
 //! they round-trip, and read back bit for bit).
 //!
-//! Entry points: [`write_metrics`], [`read_metrics`], [`write_checks`], [`read_checks`],
+//! Entry points: [`write_table`], [`write_metrics`], [`read_metrics`], [`write_checks`], [`read_checks`],
 //! [`write_provenance`], [`read_provenance`], [`write_series`].
 
 use super::fmt_num;
@@ -16,6 +16,22 @@ fn writer(path: &Path) -> Result<csv::Writer<std::fs::File>, String> {
 
 fn finish(mut w: csv::Writer<std::fs::File>, path: &Path) -> Result<(), String> {
     w.flush().map_err(|e| format!("{}: {e}", path.display()))
+}
+
+/// A CSV file of one `header` record and then `rows` (the csv crate does the quoting; the
+/// caller writes numbers with [`fmt_num`]).
+pub fn write_table<R, F>(path: &Path, header: &[&str], rows: R) -> Result<(), String>
+where
+    R: IntoIterator<Item = Vec<F>>,
+    F: AsRef<[u8]>,
+{
+    let mut w = writer(path)?;
+    let e = |e: csv::Error| format!("{}: {e}", path.display());
+    w.write_record(header).map_err(e)?;
+    for row in rows {
+        w.write_record(row).map_err(e)?;
+    }
+    finish(w, path)
 }
 
 /// `case,metric,value`.

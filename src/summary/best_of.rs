@@ -526,41 +526,42 @@ pub fn blocks(picks: &[Pick]) -> Vec<Block> {
 
 /// `picks.csv`: one row per candidate.
 pub fn write_csv(path: &Path, picks: &[Pick]) -> Result<(), String> {
-    let e = |e: csv::Error| format!("{}: {e}", path.display());
-    let mut w = csv::Writer::from_path(path).map_err(e)?;
-    w.write_record([
-        "pick",
-        "study",
-        "side",
-        "configuration",
-        "objective",
-        "cost",
-        "a_mean",
-        "a_max",
-        "chosen",
-        "excluded",
-    ])
-    .map_err(e)?;
+    let num = crate::report::fmt_num;
+    let mut rows = Vec::new();
     for p in picks {
         let chosen = p.chosen.clone().ok();
         for (i, c) in p.candidates.iter().enumerate() {
             let is_chosen = chosen.is_some_and(|(a, b)| i == a || i == b);
-            w.write_record([
-                p.spec.id.as_str(),
-                &p.spec.study,
-                c.side,
-                &c.selector,
-                &crate::report::fmt_num(c.objective),
-                &crate::report::fmt_num(c.cost),
-                &crate::report::fmt_num(c.stretch),
-                &crate::report::fmt_num(c.a_max),
-                if is_chosen { "1" } else { "0" },
-                c.excluded.as_deref().unwrap_or(""),
-            ])
-            .map_err(e)?;
+            rows.push(vec![
+                p.spec.id.clone(),
+                p.spec.study.clone(),
+                c.side.to_string(),
+                c.selector.clone(),
+                num(c.objective),
+                num(c.cost),
+                num(c.stretch),
+                num(c.a_max),
+                if is_chosen { "1" } else { "0" }.to_string(),
+                c.excluded.clone().unwrap_or_default(),
+            ]);
         }
     }
-    w.flush().map_err(|e| format!("{}: {e}", path.display()))
+    crate::report::csv_out::write_table(
+        path,
+        &[
+            "pick",
+            "study",
+            "side",
+            "configuration",
+            "objective",
+            "cost",
+            "a_mean",
+            "a_max",
+            "chosen",
+            "excluded",
+        ],
+        rows,
+    )
 }
 
 /// Holm's step-down adjustment of p-values (NaN entries are left out of the family and stay

@@ -767,58 +767,49 @@ pub fn blocks(claims: &[ClaimResult]) -> Vec<Block> {
 /// `claims.csv`: one row per test, with the claim's verdict in `verdict` of a row whose
 /// `study` is empty.
 pub fn write_csv(path: &Path, claims: &[ClaimResult]) -> Result<(), String> {
-    let e = |e: csv::Error| format!("{}: {e}", path.display());
-    let mut w = csv::Writer::from_path(path).map_err(e)?;
-    w.write_record([
-        "claim",
-        "study",
-        "metric",
-        "comparison",
-        "value",
-        "rule",
-        "verdict",
-        "note",
-        "lo",
-        "hi",
-        "p_holm",
-    ])
-    .map_err(e)?;
+    let num = crate::report::fmt_num;
+    let mut rows = Vec::new();
     for c in claims {
-        w.write_record([
-            c.id.as_str(),
-            "",
-            "",
-            "",
-            "",
-            "",
-            &c.verdict.to_string(),
-            &c.summary,
-            "",
-            "",
-            "",
-        ])
-        .map_err(e)?;
+        let mut row = vec![String::new(); 11];
+        row[0] = c.id.clone();
+        row[6] = c.verdict.to_string();
+        row[7] = c.summary.clone();
+        rows.push(row);
         for t in &c.tests {
-            w.write_record([
-                c.id.as_str(),
-                &t.spec.study,
-                &t.spec.metric,
-                &t.spec.comparison_text(),
-                &crate::report::fmt_num(t.value),
-                &t.spec.rule_text(),
-                &t.verdict.to_string(),
-                &t.note,
-                &t.interval
-                    .map_or(String::new(), |i| crate::report::fmt_num(i.0)),
-                &t.interval
-                    .map_or(String::new(), |i| crate::report::fmt_num(i.1)),
-                &t.interval
-                    .map_or(String::new(), |i| crate::report::fmt_num(i.2)),
-            ])
-            .map_err(e)?;
+            let interval =
+                |k: fn((f64, f64, f64)) -> f64| t.interval.map_or(String::new(), |i| num(k(i)));
+            rows.push(vec![
+                c.id.clone(),
+                t.spec.study.clone(),
+                t.spec.metric.clone(),
+                t.spec.comparison_text(),
+                num(t.value),
+                t.spec.rule_text(),
+                t.verdict.to_string(),
+                t.note.clone(),
+                interval(|i| i.0),
+                interval(|i| i.1),
+                interval(|i| i.2),
+            ]);
         }
     }
-    w.flush().map_err(|e| format!("{}: {e}", path.display()))
+    crate::report::csv_out::write_table(
+        path,
+        &[
+            "claim",
+            "study",
+            "metric",
+            "comparison",
+            "value",
+            "rule",
+            "verdict",
+            "note",
+            "lo",
+            "hi",
+            "p_holm",
+        ],
+        rows,
+    )
 }
 
 /// (supported, not supported, inconclusive) claim counts of an existing `claims.csv`.
