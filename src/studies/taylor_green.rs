@@ -553,7 +553,13 @@ fn summarise(input: &SummaryInput<'_>) -> Result<Summary, CaseError> {
             }) else {
                 continue;
             };
-            let shift = get(r.out, "nu_ratio") - get(q.out, "nu_ratio");
+            // A run that did not complete has no decay rate to compare: NaN fails the check.
+            let completed = |row: &Row<'_>| row.out.status == CaseStatus::Completed;
+            let shift = if completed(r) && completed(q) {
+                get(r.out, "nu_ratio") - get(q.out, "nu_ratio")
+            } else {
+                f64::NAN
+            };
             s.metrics.push(Metric {
                 case: format!(
                     "group=frame;method={};nx={};advection={}",
