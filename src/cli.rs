@@ -19,6 +19,9 @@
 //! - `esph baseline diff [id…] [--profile P] [--reports DIR]` compares reports with
 //!   `tests/baselines/<id>.<P>.csv` (see [`crate::study::baseline`]); without ids, every study
 //!   with `[[baselines]]` entries or a baseline file;
+//! - `esph verdict [--profile full] [--jobs N] [--fresh]` runs the sweep groups the
+//!   best-against-best picks need and writes the profile's verdict as small files,
+//!   `reports/verdict-<profile>/` ([`crate::summary::verdict`], [`verdict`]);
 //! - `esph baseline accept [id…] [--profile P]` promotes pending `.new` files (without ids:
 //!   every pending file of the profile);
 //! - `esph baseline ensemble [id…] [--profile P] [--members N] [--reports DIR] [--jobs J]`
@@ -49,6 +52,8 @@
 //! every problem listed at once.
 //!
 //! Entry points: [`Cli`], [`main_with`].
+
+mod verdict;
 
 use crate::report::index::write_index;
 use crate::report::{fmt_num, fmt_sig};
@@ -132,6 +137,10 @@ pub enum Command {
     Cases(CasesArgs),
     /// Run studies and write their reports.
     Run(RunArgs),
+    /// Compute a profile's best-against-best verdict (the picks and the paired claim
+    /// tests of studies/summary.toml) and write it to reports/verdict-<profile>/, the small
+    /// files committed for the full profile.
+    Verdict(verdict::VerdictArgs),
     /// Assemble study reports from the case cache (with study ids), then rewrite the
     /// cross-study summary and the index from the reports on disk.
     Report {
@@ -716,7 +725,7 @@ fn run_plan(root: &Path, plan: &Plan, out: &Path, options: &RunOptions) -> ExitC
 /// on disk.
 fn write_rollups(project: &Path, summary: &SummarySpec, out: &Path) -> Result<(), String> {
     let ids: Vec<&str> = studies::registry().iter().map(|s| s.id()).collect();
-    let result = write_summary(summary, &ids, out)?;
+    let result = write_summary(summary, &ids, out, project)?;
     println!(
         "summary: {} -> {}",
         result
@@ -1302,5 +1311,6 @@ pub fn main_with(cli: Cli) -> ExitCode {
             } => baseline_ensemble(&root, &studies, &profile, members, &reports, jobs),
         },
         Command::Run(args) => run(&root, &args),
+        Command::Verdict(args) => verdict::verdict(&root, &args),
     }
 }

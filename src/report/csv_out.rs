@@ -2,7 +2,7 @@
 //! `series_<name>.csv` (the csv crate does the quoting; numbers are written by [`fmt_num`] so
 //! they round-trip, and read back bit for bit).
 //!
-//! Entry points: [`write_table`], [`write_metrics`], [`read_metrics`], [`write_checks`], [`read_checks`],
+//! Entry points: [`write_table`], [`table_text`], [`write_metrics`], [`read_metrics`], [`write_checks`], [`read_checks`],
 //! [`write_provenance`], [`read_provenance`], [`write_series`].
 
 use super::fmt_num;
@@ -25,13 +25,24 @@ where
     R: IntoIterator<Item = Vec<F>>,
     F: AsRef<[u8]>,
 {
-    let mut w = writer(path)?;
-    let e = |e: csv::Error| format!("{}: {e}", path.display());
+    let text = table_text(header, rows)?;
+    std::fs::write(path, text).map_err(|e| format!("{}: {e}", path.display()))
+}
+
+/// The text [`write_table`] writes.
+pub fn table_text<R, F>(header: &[&str], rows: R) -> Result<String, String>
+where
+    R: IntoIterator<Item = Vec<F>>,
+    F: AsRef<[u8]>,
+{
+    let mut w = csv::Writer::from_writer(Vec::new());
+    let e = |e: csv::Error| e.to_string();
     w.write_record(header).map_err(e)?;
     for row in rows {
         w.write_record(row).map_err(e)?;
     }
-    finish(w, path)
+    let bytes = w.into_inner().map_err(|e| e.to_string())?;
+    String::from_utf8(bytes).map_err(|e| e.to_string())
 }
 
 /// `case,metric,value`.

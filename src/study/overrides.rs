@@ -4,7 +4,8 @@
 //! A value uses TOML value syntax (`1.5`, `"poly6"`, `[1, 2]`, `true`); a bare word is taken
 //! as a string where the existing value is a string (`--set kernel=poly6`). The new value must
 //! have the type of the value it replaces (an integer may replace a float); the key must
-//! already exist. `--set sweep.<group>.<key>=[…]` replaces a sweep list instead.
+//! already exist. `--set sweep.<group>.<key>=[…]` replaces a sweep list instead, and
+//! `--set sweep=<group>,<group>…` runs only the named sweep groups.
 //!
 //! Entry points: [`Override::parse`], [`locate`], [`set_leaf`], [`lookup`], [`flatten`].
 

@@ -333,7 +333,10 @@ impl StudySpec {
             }
         }
         groups.retain(|g| !prof.skip.contains(&g.name));
-        for o in overrides {
+        for o in overrides.iter().filter(|o| o.path == "sweep") {
+            keep_groups(o, &mut groups, &prof.skip, file)?;
+        }
+        for o in overrides.iter().filter(|o| o.path != "sweep") {
             apply_override(o, &mut params, &mut groups, file)?;
         }
         // Sweep values must still conform to the (possibly overridden) parameters.
@@ -436,6 +439,50 @@ fn group_names(groups: &[SweepGroup]) -> String {
         .map(|g| g.name.as_str())
         .collect::<Vec<_>>()
         .join(", ")
+}
+
+/// `--set sweep=<group>,<group>…` (or a TOML array of names): keeps only the named sweep
+/// groups, applied before every other override. Each name must be a group of the spec that
+/// the profile runs.
+fn keep_groups(
+    o: &Override,
+    groups: &mut Vec<SweepGroup>,
+    skipped: &[String],
+    file: &Path,
+) -> Result<(), InputError> {
+    let names: Vec<String> = match super::overrides::parse_value(&o.raw, &Value::Array(vec![])) {
+        Ok(Value::Array(items)) => items
+            .iter()
+            .map(|v| v.as_str().map(str::to_string))
+            .collect::<Option<_>>()
+            .ok_or_else(|| {
+                InputError::key(
+                    file,
+                    &o.path,
+                    "expected group names: sweep=<group>,<group>…",
+                )
+            })?,
+        _ => o.raw.split(',').map(|n| n.trim().to_string()).collect(),
+    };
+    let known = group_names(groups);
+    for n in &names {
+        if skipped.contains(n) {
+            return Err(InputError::key(
+                file,
+                &o.path,
+                format!("sweep group `{n}` is skipped by this profile; it runs: {known}"),
+            ));
+        }
+        if n.is_empty() || !groups.iter().any(|g| &g.name == n) {
+            return Err(InputError::key(
+                file,
+                &o.path,
+                format!("no sweep group `{n}`; groups: {known}"),
+            ));
+        }
+    }
+    groups.retain(|g| names.contains(&g.name));
+    Ok(())
 }
 
 /// One `--set`: `sweep.<group>.<key>=[…]` replaces a sweep list; any other path replaces a
@@ -633,6 +680,47 @@ reference = "analytic: none"
         let bad = text.replace("skip = [\"g\"]", "skip = [\"zz\"]");
         let e = StudySpec::parse(Path::new("studies/x.toml"), &bad).unwrap_err();
         assert_eq!(e.key.as_deref(), Some("profiles.full.skip"), "{e}");
+    }
+
+    #[test]
+    fn set_sweep_keeps_only_the_named_groups() {
+        let text = SPEC.replace("[profiles.quick]", "[sweep.k]\nh = [7.0]\n[profiles.quick]");
+        let s = StudySpec::parse(Path::new("studies/x.toml"), &text).unwrap();
+        let resolve = |raw: &[&str]| {
+            let o: Vec<Override> = raw.iter().map(|r| Override::parse(r).unwrap()).collect();
+            s.resolve("full", &o, Path::new("reference"))
+        };
+        assert_eq!(resolve(&[]).unwrap().cases.len(), 3);
+        let labels = |o: &[&str]| -> Vec<String> {
+            let r = resolve(o).unwrap();
+            r.cases.iter().map(|c| c.label.clone()).collect()
+        };
+        assert_eq!(labels(&["sweep=k"]), ["group=k;h=7"]);
+        assert_eq!(labels(&["sweep=[\"k\"]"]), ["group=k;h=7"]);
+        // The group selection comes first, whatever the order on the command line.
+        assert_eq!(labels(&["sweep.k.h=[9]", "sweep=k"]), ["group=k;h=9"]);
+        let e = resolve(&["sweep.g.h=[9]", "sweep=k"]).unwrap_err();
+        assert!(e.to_string().contains("no sweep group `g`"), "{e}");
+        assert_eq!(resolve(&["sweep=g,k"]).unwrap().cases.len(), 3);
+        let e = resolve(&["sweep=g,zz"]).unwrap_err();
+        assert_eq!(e.key.as_deref(), Some("sweep"), "{e}");
+        assert!(
+            e.to_string().contains("no sweep group `zz`; groups: g, k"),
+            "{e}"
+        );
+        let skipping = text.replace(
+            "[profiles.full]\nestimated_runtime_s = 10.0\n",
+            "[profiles.full]\nestimated_runtime_s = 10.0\nskip = [\"g\"]\n",
+        );
+        let s = StudySpec::parse(Path::new("studies/x.toml"), &skipping).unwrap();
+        let e = s
+            .resolve(
+                "full",
+                &[Override::parse("sweep=g").unwrap()],
+                Path::new("reference"),
+            )
+            .unwrap_err();
+        assert!(e.to_string().contains("skipped by this profile"), "{e}");
     }
 
     #[test]

@@ -294,9 +294,13 @@ pub fn check_study(
             ));
         }
     }
-    // `--set sweep.…` makes another experiment of the study (the README's Buchner tank):
-    // the spec's checks may then select none of its cases, and fail in the report.
-    let sweeps_replaced = spec.overrides.iter().any(|o| o.starts_with("sweep."));
+    // `--set sweep.…` makes another experiment of the study (the README's Buchner tank), and
+    // `--set sweep=<groups>` runs part of it: the spec's checks may then select none of its
+    // cases, and fail in the report.
+    let sweeps_replaced = spec
+        .overrides
+        .iter()
+        .any(|o| o.starts_with("sweep.") || o.starts_with("sweep="));
     for (i, c) in spec.checks.iter().enumerate() {
         if c.derived
             || sweeps_replaced

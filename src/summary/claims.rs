@@ -767,6 +767,12 @@ pub fn blocks(claims: &[ClaimResult]) -> Vec<Block> {
 /// `claims.csv`: one row per test, with the claim's verdict in `verdict` of a row whose
 /// `study` is empty.
 pub fn write_csv(path: &Path, claims: &[ClaimResult]) -> Result<(), String> {
+    let text = csv_text(claims)?;
+    std::fs::write(path, text).map_err(|e| format!("{}: {e}", path.display()))
+}
+
+/// The text of [`write_csv`].
+pub fn csv_text(claims: &[ClaimResult]) -> Result<String, String> {
     let num = crate::report::fmt_num;
     let mut rows = Vec::new();
     for c in claims {
@@ -793,8 +799,7 @@ pub fn write_csv(path: &Path, claims: &[ClaimResult]) -> Result<(), String> {
             ]);
         }
     }
-    crate::report::csv_out::write_table(
-        path,
+    crate::report::csv_out::table_text(
         &[
             "claim",
             "study",

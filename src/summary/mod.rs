@@ -43,11 +43,16 @@
 //! their `series_*.csv`, and `section.html` (the summary's section of `index.html`, from the
 //! same document as `report.md`, claims first).
 //!
+//! When the project holds a committed verdict (`reports/verdict-full/`, written by
+//! `esph verdict`, see [`verdict`]), the summary shows it after the claims, re-evaluated
+//! from its own metrics, with whether the specs changed since.
+//!
 //! Entry points: [`SummarySpec::load`], [`write_summary`], [`StudyData`].
 
 pub mod best_of;
 pub mod claims;
 pub mod cost;
+pub mod verdict;
 
 use crate::report::csv_out::{read_metrics, read_provenance};
 use crate::report::document::{Block, Cell, Document, Table, Tone};
@@ -206,12 +211,17 @@ pub struct SummaryResult {
     pub claims: Vec<claims::ClaimResult>,
 }
 
+/// The profile whose committed verdict ([`verdict`]) the summary shows.
+pub const VERDICT_PROFILE: &str = "full";
+
 /// Reads every registered study's report under `reports`, evaluates `spec` and writes
-/// `reports/summary/` atomically. `registered` lists the study ids of the registry.
+/// `reports/summary/` atomically. `registered` lists the study ids of the registry; the
+/// committed verdict of [`VERDICT_PROFILE`] is read from `project/reports/`, when there.
 pub fn write_summary(
     spec: &SummarySpec,
     registered: &[&str],
     reports: &Path,
+    project: &Path,
 ) -> Result<SummaryResult, String> {
     let mut data = BTreeMap::new();
     for id in registered {
@@ -231,7 +241,8 @@ pub fn write_summary(
         .map(|a| cost::Chart::build(a, data.get(&a.study)))
         .collect();
 
-    let doc = document(registered, &data, &claims, &picks, &charts);
+    let committed = committed_verdict(spec, registered, project)?;
+    let doc = document(registered, &data, &claims, &picks, &charts, committed);
     let md = doc.markdown();
     let dir = write_atomically(reports, SUMMARY_DIR, |tmp| {
         claims::write_csv(&tmp.join("claims.csv"), &claims)?;
@@ -267,14 +278,43 @@ pub fn write_summary(
     Ok(SummaryResult { dir, claims })
 }
 
-/// The summary as a document: the claims first, then the reports read, accuracy versus cost
-/// and the cost ratios.
+/// The summary's section on the committed verdict of [`VERDICT_PROFILE`], if there is one.
+fn committed_verdict(
+    spec: &SummarySpec,
+    registered: &[&str],
+    project: &Path,
+) -> Result<Vec<Block>, String> {
+    let dir = project
+        .join("reports")
+        .join(verdict::dir_name(VERDICT_PROFILE));
+    let Some(committed) = verdict::Committed::read(&dir)? else {
+        return Ok(Vec::new());
+    };
+    let spec_of = |id: &str| {
+        crate::study::spec::StudySpec::load(&crate::study::validate::spec_path(project, id))
+    };
+    let changed = verdict::groups_needed(spec, VERDICT_PROFILE, project, spec_of)
+        .and_then(|g| verdict::fingerprints(project, VERDICT_PROFILE, &g, spec_of))
+        .map(|current| committed.changed(&current))
+        .map_err(|e| e.to_string());
+    let reevaluated = committed.reevaluate(spec, registered);
+    Ok(verdict::blocks(
+        &committed,
+        VERDICT_PROFILE,
+        &reevaluated,
+        &changed,
+    ))
+}
+
+/// The summary as a document: the claims first, then the committed verdict, the reports
+/// read, accuracy versus cost and the cost ratios.
 fn document(
     registered: &[&str],
     data: &BTreeMap<String, StudyData>,
     claims: &[claims::ClaimResult],
     picks: &[best_of::Pick],
     charts: &[cost::Chart],
+    committed: Vec<Block>,
 ) -> Document {
     let mut d = Document::default();
     d.push(Block::Heading(1, "Summary across studies".into()));
@@ -284,6 +324,7 @@ fn document(
          from the studies' `metrics.csv`; none is written by hand."
     )));
     d.blocks.extend(claims::blocks(claims));
+    d.blocks.extend(committed);
     d.blocks.extend(best_of::blocks(picks));
     d.push(Block::Heading(2, "Reports read".into()));
     let mut t = Table::new(&["study", "profile", "git revision", "date (UTC)"]);

@@ -30,5 +30,6 @@ mod solver_bench;
 mod studies;
 mod surface;
 mod validation_cli;
+mod verdict_cli;
 mod vtk;
 mod walls;

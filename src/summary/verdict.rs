@@ -1,0 +1,628 @@
+//! A profile's verdict as committed small files: the best-against-best picks and their
+//! paired claim tests, with the metrics they read and where they came from (issue 14, item 6).
+//!
+//! The quick profile is a smoke test of the machinery (3 judge seeds, coarse lattices); the
+//! verdict that counts is the full profile's, whose runs take minutes to hours on 2 cores, so
+//! it is committed. `esph verdict --profile full` runs every study a `[[picks]]` entry chooses
+//! among, with only the sweep groups its candidates name (`--set sweep=<group>,…`, see
+//! [`groups_needed`]), into `reports/verdict-<profile>-runs/` (with its own case cache; not
+//! committed), evaluates the picks and the `compare = "paired"` claim tests exactly as the
+//! summary does ([`evaluate`]: the same rule, the same Holm family), and writes
+//! `reports/verdict-<profile>/` whole or not at all ([`write`]):
+//!
+//! - `claims.csv` and `picks.csv`, in the summary's formats;
+//! - `metrics.csv` (`study,case,metric,value`): every metric the picks and the tests read, of
+//!   every candidate case ([`metrics_read`]) — enough to recompute both, bit for bit;
+//! - `provenance.csv` (`key,value`): the profile, git revision, date, the command, the build,
+//!   the FNV-1a 64 hash of `studies/summary.toml`, and per study its resolved spec hash
+//!   (which covers its method library entries) and the `--set` it ran with;
+//! - `report.md`: the claims and picks tables, and the provenance.
+//!
+//! [`Committed::read`] reads such a directory back. The summary re-evaluates it from its
+//! `metrics.csv` with the current summary spec ([`Committed::reevaluate`]), says whether that
+//! still gives its `claims.csv`, and lists the specs that changed since it was computed
+//! ([`fingerprints`]): a changed spec means the verdict is stale and the command must run
+//! again. Code changes are visible only through the revision it records.
+//!
+//! Entry points: [`groups_needed`], [`paired_only`], [`evaluate`], [`metrics_read`],
+//! [`fingerprints`], [`write`], [`Committed`], [`blocks`].
+
+use super::best_of::{self, Pick};
+use super::claims::{self, ClaimResult};
+use super::{StudyData, SummarySpec};
+use crate::report::document::{Block, Document, Table};
+use crate::report::fmt_num;
+use crate::study::check::{RUNNER_OUTCOME_METRICS, case_matches, glob};
+use crate::study::overrides::Override;
+use crate::study::spec::{StudySpec, fnv1a};
+use crate::study::{InputError, Metric};
+use std::collections::{BTreeMap, BTreeSet};
+use std::path::{Path, PathBuf};
+
+/// The directory (under the reports directory) of the verdict of `profile`.
+pub fn dir_name(profile: &str) -> String {
+    format!("verdict-{profile}")
+}
+
+/// The directory (under the reports directory) of the study reports and case cache the
+/// verdict of `profile` was computed from.
+pub fn runs_dir_name(profile: &str) -> String {
+    format!("verdict-{profile}-runs")
+}
+
+/// The summary spec with only what a verdict judges: the picks, and the claims' `paired`
+/// tests (claims without one are dropped; no accuracy-versus-cost charts).
+pub fn paired_only(spec: &SummarySpec) -> SummarySpec {
+    let claims = spec
+        .claims
+        .iter()
+        .filter_map(|c| {
+            let tests: Vec<_> = c
+                .tests
+                .iter()
+                .filter(|t| t.compare == claims::Compare::Paired)
+                .cloned()
+                .collect();
+            (!tests.is_empty()).then(|| claims::ClaimSpec { tests, ..c.clone() })
+        })
+        .collect();
+    SummarySpec {
+        accuracy_cost: Vec::new(),
+        picks: spec.picks.clone(),
+        claims,
+        file: spec.file.clone(),
+    }
+}
+
+/// The `group=` pattern of a case selector, `None` when it names no group.
+fn group_pattern(selector: &str) -> Option<&str> {
+    selector.split(';').find_map(|cond| {
+        let (k, v) = cond.trim().split_once('=')?;
+        (k.trim() == "group").then(|| v.trim())
+    })
+}
+
+/// Per study a `[[picks]]` entry chooses among, the sweep groups its candidates name, in the
+/// spec's order, of the groups `profile` runs (`None`: some candidate names no group, so the
+/// whole study runs). `spec_of` loads a study's spec.
+pub fn groups_needed(
+    summary: &SummarySpec,
+    profile: &str,
+    project: &Path,
+    spec_of: impl Fn(&str) -> Result<StudySpec, InputError>,
+) -> Result<BTreeMap<String, Option<Vec<String>>>, InputError> {
+    let mut patterns: BTreeMap<String, Option<Vec<String>>> = BTreeMap::new();
+    for p in &summary.picks {
+        let entry = patterns.entry(p.study.clone()).or_insert(Some(Vec::new()));
+        for sel in p.sph.iter().chain(&p.esph) {
+            match (group_pattern(sel), entry.as_mut()) {
+                (Some(g), Some(list)) => list.push(g.to_string()),
+                (None, _) => *entry = None,
+                (Some(_), None) => {}
+            }
+        }
+    }
+    let mut out = BTreeMap::new();
+    for (study, pats) in patterns {
+        let groups = match pats {
+            None => None,
+            Some(pats) => {
+                let spec = spec_of(&study)?;
+                let resolved = spec.resolve(profile, &[], &project.join("reference"))?;
+                let names: Vec<String> = resolved
+                    .sweep
+                    .iter()
+                    .map(|g| g.name.clone())
+                    .filter(|n| pats.iter().any(|p| glob(p, n)))
+                    .collect();
+                if names.is_empty() {
+                    return Err(InputError::key(
+                        &summary.file,
+                        "picks",
+                        format!(
+                            "the candidates of `{study}` name groups {} of which the {profile} \
+                             profile runs none",
+                            pats.join(", ")
+                        ),
+                    ));
+                }
+                Some(names)
+            }
+        };
+        out.insert(study, groups);
+    }
+    Ok(out)
+}
+
+/// The `--set` a verdict runs a study with: `sweep=<groups>` or none.
+pub fn overrides(groups: &Option<Vec<String>>) -> Vec<Override> {
+    groups
+        .iter()
+        .map(|g| Override {
+            path: "sweep".into(),
+            raw: g.join(","),
+        })
+        .collect()
+}
+
+/// The picks and the paired claim tests of `spec` (reduce it with [`paired_only`] first)
+/// evaluated on `data`, as the summary evaluates them.
+pub fn evaluate(
+    spec: &SummarySpec,
+    registered: &[&str],
+    data: &BTreeMap<String, StudyData>,
+) -> (Vec<Pick>, Vec<ClaimResult>) {
+    let picks: Vec<Pick> = spec
+        .picks
+        .iter()
+        .map(|p| Pick::choose(p, data.get(&p.study)))
+        .collect();
+    let claims = claims::evaluate(&spec.claims, &picks, registered, data);
+    (picks, claims)
+}
+
+/// Every metric a verdict reads, per study: of every case a pick candidate selects (any
+/// seed), the pick's objective, cost, stretch metric and `a_max`, the metrics of the paired
+/// tests that name the pick, and the metrics that say how the case ended.
+pub fn metrics_read(
+    spec: &SummarySpec,
+    data: &BTreeMap<String, StudyData>,
+) -> Vec<(String, Metric)> {
+    let mut wanted: BTreeMap<&str, (BTreeSet<String>, Vec<&str>)> = BTreeMap::new();
+    for p in &spec.picks {
+        let (names, selectors) = wanted.entry(p.study.as_str()).or_default();
+        names.extend([&p.objective, &p.cost, &p.stretch_metric].map(String::clone));
+        names.insert("a_max".into());
+        names.extend(RUNNER_OUTCOME_METRICS.map(String::from));
+        if let Some(s) = crate::studies::find(&p.study) {
+            names.extend(s.outcome_metrics().iter().map(|m| m.to_string()));
+        }
+        for t in spec.claims.iter().flat_map(|c| &c.tests) {
+            if t.pick.as_deref() == Some(p.id.as_str()) {
+                names.insert(t.metric.clone());
+            }
+        }
+        selectors.extend(p.sph.iter().chain(&p.esph).map(String::as_str));
+    }
+    let mut out = Vec::new();
+    for (study, (names, selectors)) in wanted {
+        let Some(d) = data.get(study) else { continue };
+        for m in &d.metrics {
+            if names.contains(&m.name) && selectors.iter().any(|s| case_matches(s, &m.case)) {
+                out.push((study.to_string(), m.clone()));
+            }
+        }
+    }
+    out
+}
+
+/// Per study of `groups` (from [`groups_needed`]), the resolved spec's hash as the verdict
+/// runs it, and the hash of the summary spec's text: `(key, value)` rows of
+/// `provenance.csv` (`spec_hash.<study>`, `set.<study>`, `summary_spec_fnv1a`).
+pub fn fingerprints(
+    project: &Path,
+    profile: &str,
+    groups: &BTreeMap<String, Option<Vec<String>>>,
+    spec_of: impl Fn(&str) -> Result<StudySpec, InputError>,
+) -> Result<Vec<(String, String)>, InputError> {
+    let mut rows = Vec::new();
+    for (study, g) in groups {
+        let o = overrides(g);
+        let resolved = spec_of(study)?.resolve(profile, &o, &project.join("reference"))?;
+        rows.push((format!("spec_hash.{study}"), resolved.hash));
+        rows.push((
+            format!("set.{study}"),
+            o.iter()
+                .map(|o| format!("{}={}", o.path, o.raw))
+                .collect::<Vec<_>>()
+                .join(" "),
+        ));
+    }
+    let file = project.join(super::SUMMARY_SPEC);
+    let text = std::fs::read(&file).map_err(|e| InputError::file(&file, e.to_string()))?;
+    rows.push((
+        "summary_spec_fnv1a".into(),
+        format!("{:016x}", fnv1a(&text)),
+    ));
+    Ok(rows)
+}
+
+/// Writes `reports/<dir_name(profile)>/` atomically: the verdict's claims, picks, the
+/// metrics read and `provenance` (key, value rows).
+pub fn write(
+    reports: &Path,
+    profile: &str,
+    picks: &[Pick],
+    claims: &[ClaimResult],
+    metrics: &[(String, Metric)],
+    provenance: &[(String, String)],
+) -> Result<PathBuf, String> {
+    let doc = document(profile, picks, claims, provenance);
+    crate::study::runner::write_atomically(reports, &dir_name(profile), |tmp| {
+        claims::write_csv(&tmp.join("claims.csv"), claims)?;
+        best_of::write_csv(&tmp.join("picks.csv"), picks)?;
+        crate::report::csv_out::write_table(
+            &tmp.join("metrics.csv"),
+            &["study", "case", "metric", "value"],
+            metrics
+                .iter()
+                .map(|(s, m)| vec![s.clone(), m.case.clone(), m.name.clone(), fmt_num(m.value)]),
+        )?;
+        crate::report::csv_out::write_table(
+            &tmp.join("provenance.csv"),
+            &["key", "value"],
+            provenance.iter().map(|(k, v)| vec![k.clone(), v.clone()]),
+        )?;
+        std::fs::write(tmp.join("report.md"), doc.markdown()).map_err(|e| format!("report.md: {e}"))
+    })
+}
+
+/// Headings one level down (a section inside another document).
+fn demoted(blocks: Vec<Block>) -> Vec<Block> {
+    blocks
+        .into_iter()
+        .map(|b| match b {
+            Block::Heading(l, t) => Block::Heading((l + 1).min(6), t),
+            b => b,
+        })
+        .collect()
+}
+
+fn provenance_table(provenance: &[(String, String)]) -> Block {
+    let mut t = Table::new(&["key", "value"]);
+    for (k, v) in provenance {
+        t.row(vec![format!("`{k}`").into(), format!("`{v}`").into()]);
+    }
+    Block::Table(t)
+}
+
+fn document(
+    profile: &str,
+    picks: &[Pick],
+    claims: &[ClaimResult],
+    provenance: &[(String, String)],
+) -> Document {
+    let mut d = Document::default();
+    d.push(Block::Heading(1, format!("The {profile}-profile verdict")));
+    d.push(Block::Paragraph(format!(
+        "Written by `esph verdict --profile {profile}` from the best-against-best rules and \
+         the paired claim tests of `studies/summary.toml`, on the {profile} profile's runs of \
+         the sweep groups the rules' candidates name. `metrics.csv` holds every number the \
+         tables below read; the summary of any later run re-evaluates it and says whether the \
+         specs changed since."
+    )));
+    d.blocks.extend(demoted(claims::blocks(claims)));
+    d.blocks.extend(demoted(best_of::blocks(picks)));
+    d.push(Block::Heading(2, "Provenance".into()));
+    d.push(provenance_table(provenance));
+    d
+}
+
+/// A committed verdict read back from its directory.
+#[derive(Clone, Debug)]
+pub struct Committed {
+    /// The directory.
+    pub dir: PathBuf,
+    /// `provenance.csv`, in file order.
+    pub provenance: Vec<(String, String)>,
+    /// `metrics.csv`, per study.
+    pub data: BTreeMap<String, StudyData>,
+    /// The text of `claims.csv`.
+    pub claims_csv: String,
+}
+
+impl Committed {
+    /// Reads `dir`; `Ok(None)` when it holds no verdict.
+    pub fn read(dir: &Path) -> Result<Option<Self>, String> {
+        let claims = dir.join("claims.csv");
+        if !claims.is_file() {
+            return Ok(None);
+        }
+        let at = |f: &str, e: &dyn std::fmt::Display| format!("{}: {e}", dir.join(f).display());
+        let claims_csv = std::fs::read_to_string(&claims).map_err(|e| at("claims.csv", &e))?;
+        let provenance = crate::report::csv_out::read_provenance(&dir.join("provenance.csv"))?;
+        let path = dir.join("metrics.csv");
+        let mut r = csv::Reader::from_path(&path).map_err(|e| at("metrics.csv", &e))?;
+        let mut data: BTreeMap<String, StudyData> = BTreeMap::new();
+        for rec in r.records() {
+            let rec = rec.map_err(|e| at("metrics.csv", &e))?;
+            let (Some(study), Some(case), Some(name), Some(value)) =
+                (rec.get(0), rec.get(1), rec.get(2), rec.get(3))
+            else {
+                return Err(at("metrics.csv", &"a row with fewer than 4 fields"));
+            };
+            let value: f64 = value
+                .parse()
+                .map_err(|e| at("metrics.csv", &format!("`{value}`: {e}")))?;
+            data.entry(study.to_string())
+                .or_insert_with(|| StudyData {
+                    id: study.to_string(),
+                    metrics: Vec::new(),
+                    provenance: BTreeMap::new(),
+                })
+                .metrics
+                .push(Metric {
+                    case: case.to_string(),
+                    name: name.to_string(),
+                    value,
+                });
+        }
+        Ok(Some(Self {
+            dir: dir.to_path_buf(),
+            provenance,
+            data,
+            claims_csv,
+        }))
+    }
+
+    /// A provenance value, or `?`.
+    pub fn prov(&self, key: &str) -> &str {
+        self.provenance
+            .iter()
+            .find(|(k, _)| k == key)
+            .map_or("?", |(_, v)| v.as_str())
+    }
+
+    /// The picks and claims of `spec` (the summary spec: reduced here) on the committed
+    /// metrics, and whether they give the committed `claims.csv` byte for byte.
+    pub fn reevaluate(
+        &self,
+        spec: &SummarySpec,
+        registered: &[&str],
+    ) -> Result<(Vec<Pick>, Vec<ClaimResult>, bool), String> {
+        let spec = paired_only(spec);
+        let (picks, claims) = evaluate(&spec, registered, &self.data);
+        let same = claims::csv_text(&claims)? == self.claims_csv;
+        Ok((picks, claims, same))
+    }
+
+    /// The fingerprints of `current` (from [`fingerprints`] now) that differ from the
+    /// committed ones, as `key: committed → current`.
+    pub fn changed(&self, current: &[(String, String)]) -> Vec<String> {
+        let mut out = Vec::new();
+        for (k, v) in current {
+            let was = self.prov(k);
+            if was != v {
+                out.push(format!("`{k}`: `{was}` → `{v}`"));
+            }
+        }
+        for (k, v) in &self.provenance {
+            if (k.starts_with("spec_hash.") || k.starts_with("set."))
+                && !current.iter().any(|(c, _)| c == k)
+            {
+                out.push(format!("`{k}`: `{v}` → no longer run"));
+            }
+        }
+        out
+    }
+}
+
+/// The summary's section on a committed verdict: its provenance, whether it is current, and
+/// its claims re-evaluated from its own metrics. `changed` is [`Committed::changed`] (or why
+/// the fingerprints could not be computed).
+pub fn blocks(
+    committed: &Committed,
+    profile: &str,
+    reevaluated: &Result<(Vec<Pick>, Vec<ClaimResult>, bool), String>,
+    changed: &Result<Vec<String>, String>,
+) -> Vec<Block> {
+    let mut out = vec![Block::Heading(2, format!("The {profile}-profile verdict"))];
+    out.push(Block::Paragraph(format!(
+        "The claims judged best against best on the {profile} profile, committed in \
+         `reports/{}/` (computed at revision `{}` on {}, by `{}`). The claims table at the top \
+         of this summary comes from the reports of this run, whatever their profile; this one \
+         is the committed run's, re-evaluated from its `metrics.csv`.",
+        dir_name(profile),
+        committed.prov("git_revision"),
+        committed.prov("date_utc"),
+        committed.prov("command"),
+    )));
+    match changed {
+        Ok(c) if c.is_empty() => out.push(Block::Paragraph(
+            "**Current:** every study spec it ran (method entries included) and \
+             `studies/summary.toml` are as they were; code changes since its revision are \
+             not detected."
+                .into(),
+        )),
+        Ok(c) => out.push(Block::Paragraph(format!(
+            "**Stale:** these changed since it was computed, so its numbers describe older \
+             specs; run `cargo run --release -- verdict --profile {profile}` again: {}.",
+            c.join("; ")
+        ))),
+        Err(e) => out.push(Block::Paragraph(format!(
+            "**Not checked against the specs:** {e}."
+        ))),
+    }
+    match reevaluated {
+        Ok((_, claims, same)) => {
+            if !same {
+                out.push(Block::Paragraph(format!(
+                    "**Its `claims.csv` differs from a re-evaluation of its `metrics.csv` with \
+                     the current `studies/summary.toml`:** the table below is the \
+                     re-evaluation; run `cargo run --release -- verdict --profile {profile}` \
+                     again."
+                )));
+            }
+            let mut t = Table::new(&["claim", "verdict", "evidence"]);
+            for c in claims {
+                t.row(vec![
+                    format!("{} (`{}`)", c.claim, c.id).into(),
+                    crate::report::document::Cell::toned(c.verdict.to_string(), c.verdict.tone()),
+                    c.summary.clone().into(),
+                ]);
+            }
+            out.push(Block::Table(t));
+        }
+        Err(e) => out.push(Block::Paragraph(format!("**Cannot re-evaluate it:** {e}."))),
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const SUMMARY: &str = r#"
+[[accuracy_cost]]
+id = "c"
+study = "flow"
+title = "t"
+resolution = "n"
+error = "err"
+error_label = "e"
+costs = [{ metric = "cost", label = "cost", unit = "1" }]
+methods = [{ label = "SPH", role = "sph", cases = "m=s1" }]
+
+[[picks]]
+id = "p"
+study = "flow"
+objective = "err"
+better = "lower"
+cost = "cost"
+stretch_min = 1.1
+pair_by = "seed"
+select = [1, 2]
+judge = [3, 4, 5]
+sph = ["group=best;m=s1", "group=best;m=s2"]
+esph = ["group=best;m=e1", "group=best;m=e2"]
+why = "w"
+
+[[claims]]
+id = "less"
+claim = "less error"
+
+[[claims.tests]]
+study = "flow"
+metric = "err"
+compare = "paired"
+pick = "p"
+rule = "<="
+target = 0.95
+why = "w"
+
+[[claims.tests]]
+study = "flow"
+metric = "cost"
+compare = "ratio"
+sph = "m=s1"
+esph = "m=e1"
+aggregate = "sum"
+rule = "<="
+target = 1.1
+why = "w"
+
+[[claims]]
+id = "cheap"
+claim = "no added cost"
+
+[[claims.tests]]
+study = "flow"
+metric = "cost"
+compare = "ratio"
+sph = "m=s1"
+esph = "m=e1"
+aggregate = "sum"
+rule = "<="
+target = 1.1
+why = "w"
+"#;
+
+    fn summary() -> SummarySpec {
+        SummarySpec::parse(Path::new("studies/summary.toml"), SUMMARY).unwrap()
+    }
+
+    /// Candidates on seeds 1–5 of group `best` (and one case of another group), with a
+    /// seed-dependent error shared by both sides and eSPH at 0.8 of SPH.
+    fn data() -> BTreeMap<String, StudyData> {
+        let mut metrics = Vec::new();
+        let mut push = |case: String, name: &str, value: f64| {
+            metrics.push(Metric {
+                case,
+                name: name.into(),
+                value,
+            })
+        };
+        for (m, err, cost, a) in [
+            ("s1", 0.10, 10.0, 1.0),
+            ("s2", 0.30, 10.0, 1.0),
+            ("e1", 0.08, 20.0, 1.4),
+            ("e2", 0.30, 20.0, 1.4),
+        ] {
+            for s in 1..=5u64 {
+                let case = format!("group=best;m={m};seed={s}");
+                let shared = 1.0 + 0.5 * (s as f64).sin();
+                push(case.clone(), "err", err * shared);
+                push(case.clone(), "cost", cost);
+                push(case.clone(), "a_mean", a);
+                push(case.clone(), "a_max", a + 0.2);
+                push(case.clone(), "completed", 1.0);
+                push(case, "unread", 7.0);
+            }
+        }
+        push("group=other;m=s1".into(), "err", 1.0);
+        let d = StudyData {
+            id: "flow".into(),
+            metrics,
+            provenance: BTreeMap::new(),
+        };
+        BTreeMap::from([("flow".to_string(), d)])
+    }
+
+    #[test]
+    fn a_verdict_keeps_the_paired_tests_and_the_metrics_they_read() {
+        let reduced = paired_only(&summary());
+        assert!(reduced.accuracy_cost.is_empty());
+        assert_eq!(reduced.picks.len(), 1);
+        assert_eq!(
+            reduced.claims.len(),
+            1,
+            "a claim without a paired test is dropped"
+        );
+        assert_eq!(reduced.claims[0].tests.len(), 1);
+        let read = metrics_read(&reduced, &data());
+        assert_eq!(read.len(), 4 * 5 * 5, "err, cost, a_mean, a_max, completed");
+        assert!(
+            read.iter().all(|(s, m)| s == "flow"
+                && m.name != "unread"
+                && m.case.starts_with("group=best;"))
+        );
+        assert_eq!(group_pattern("group=best_*;method=x"), Some("best_*"));
+        assert_eq!(group_pattern("method=x"), None);
+    }
+
+    #[test]
+    fn a_written_verdict_reads_back_and_reevaluates_to_its_own_claims() {
+        let reduced = paired_only(&summary());
+        let (picks, claims) = evaluate(&reduced, &["flow"], &data());
+        assert_eq!(
+            picks[0].pair().unwrap(),
+            ("group=best;m=s1", "group=best;m=e1")
+        );
+        assert_eq!(claims[0].verdict, claims::Verdict::Supported);
+        let dir = std::env::temp_dir().join(format!("esph-verdict-unit-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let metrics = metrics_read(&reduced, &data());
+        let prov = vec![
+            ("profile".to_string(), "full".to_string()),
+            ("spec_hash.flow".to_string(), "abc".to_string()),
+        ];
+        let written = write(&dir, "full", &picks, &claims, &metrics, &prov).unwrap();
+        let c = Committed::read(&written).unwrap().unwrap();
+        assert_eq!(c.prov("profile"), "full");
+        let (_, again, same) = c.reevaluate(&summary(), &["flow"]).unwrap();
+        assert!(same, "the committed metrics give the committed claims");
+        assert_eq!(again, claims);
+        assert!(c.changed(&prov).is_empty());
+        let changed = c.changed(&[("spec_hash.flow".to_string(), "abd".to_string())]);
+        assert_eq!(changed, ["`spec_hash.flow`: `abc` → `abd`"]);
+
+        // A hand-edited claims.csv no longer matches its metrics.
+        let csv = written.join("claims.csv");
+        let text = std::fs::read_to_string(&csv).unwrap();
+        std::fs::write(&csv, text.replacen("supported", "not supported", 1)).unwrap();
+        let c = Committed::read(&written).unwrap().unwrap();
+        assert!(!c.reevaluate(&summary(), &["flow"]).unwrap().2);
+        assert!(Committed::read(&dir.join("none")).unwrap().is_none());
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}

@@ -1,0 +1,137 @@
+//! The committed full-profile verdict (issue 14, item 6), through the binary: `esph verdict`
+//! runs only the sweep groups the picks name and writes its small files; a rerun reuses every
+//! case; the summary shows the verdict re-evaluated from its own metrics, says *current*
+//! until a spec it ran changes and *stale* after, and notices a hand-edited `claims.csv`.
+//! And the checkout's own `reports/verdict-full/` re-evaluates to its `claims.csv` with the
+//! current summary spec.
+//!
+//! The scratch project's full profile shrinks the best groups (Taylor–Green nx = 14 to
+//! t = 0.2, the dam break at H/Δx = 10) so the machinery runs in seconds; what it tests is the
+//! plumbing, not the physics.
+
+use crate::project::{edit, esph_ci, root, scratch_project};
+use esph::summary::verdict::Committed;
+use esph::summary::{SUMMARY_SPEC, SummarySpec};
+use std::path::Path;
+use std::process::Output;
+
+fn esph(cwd: &Path, args: &[&str]) -> Output {
+    esph_ci(cwd, None, args)
+}
+
+fn text(o: &Output) -> String {
+    format!(
+        "status {:?}\nstdout:\n{}\nstderr:\n{}",
+        o.status.code(),
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    )
+}
+
+fn read(p: &Path) -> String {
+    std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
+}
+
+fn registered() -> Vec<&'static str> {
+    esph::studies::registry().iter().map(|s| s.id()).collect()
+}
+
+#[test]
+fn the_committed_full_verdict_reevaluates_to_its_own_claims() {
+    let dir = root().join("reports").join("verdict-full");
+    let c = Committed::read(&dir)
+        .unwrap()
+        .expect("reports/verdict-full/ is committed");
+    assert_eq!(c.prov("profile"), "full");
+    let spec = SummarySpec::load(&root().join(SUMMARY_SPEC)).unwrap();
+    let (picks, claims, same) = c.reevaluate(&spec, &registered()).unwrap();
+    assert!(
+        same,
+        "reports/verdict-full/claims.csv is not what its metrics.csv gives with the current \
+         studies/summary.toml: run `cargo run --release -- verdict --profile full` again"
+    );
+    assert!(!claims.is_empty() && picks.iter().all(|p| p.pair().is_ok()));
+}
+
+#[test]
+fn esph_verdict_writes_small_files_that_the_summary_checks() {
+    let p = scratch_project("verdict", "cli");
+    edit(
+        &p.join("studies/taylor-green.toml"),
+        "[profiles.full]\nestimated_runtime_s = 1200.0\n",
+        "[profiles.full]\nestimated_runtime_s = 1200.0\n\
+         sweep.best_coarse = { nx = [14], t_end = [0.2] }\n\
+         sweep.best_fine = { nx = [14], t_end = [0.2] }\n",
+    );
+    edit(
+        &p.join("studies/dam-break.toml"),
+        "[profiles.full]\nestimated_runtime_s = 600.0\n",
+        "[profiles.full]\nestimated_runtime_s = 600.0\n\
+         sweep.best_coarse = { resolution = [10.0] }\n\
+         sweep.best_fine = { resolution = [10.0] }\n",
+    );
+    let p = p.as_path();
+    let o = esph(p, &["verdict", "--jobs", "1"]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    let out = String::from_utf8_lossy(&o.stdout).into_owned();
+    assert!(out.contains("taylor-green: 64 cases (0 cached)"), "{out}");
+    assert!(out.contains("dam-break: 64 cases (0 cached)"), "{out}");
+    let dir = p.join("reports/verdict-full");
+    for f in [
+        "claims.csv",
+        "picks.csv",
+        "metrics.csv",
+        "provenance.csv",
+        "report.md",
+    ] {
+        assert!(dir.join(f).is_file(), "{f}");
+    }
+    let prov = read(&dir.join("provenance.csv"));
+    assert!(
+        prov.contains("set.taylor-green,\"sweep=best_coarse,best_fine\""),
+        "{prov}"
+    );
+    let metrics = read(&dir.join("metrics.csv"));
+    assert!(
+        metrics.lines().skip(1).all(|l| l.contains(",group=best_")),
+        "only the candidates' cases are kept"
+    );
+    let again = esph(p, &["verdict", "--jobs", "1"]);
+    assert!(
+        String::from_utf8_lossy(&again.stdout).contains("taylor-green: 64 cases (64 cached)"),
+        "{}",
+        text(&again)
+    );
+
+    let summary = |p: &Path| {
+        let o = esph(p, &["report", "--reports", "reports"]);
+        assert!(o.status.success(), "{}", text(&o));
+        read(&p.join("reports/summary/report.md"))
+    };
+    let s = summary(p);
+    assert!(s.contains("## The full-profile verdict"), "{s}");
+    assert!(s.contains("**Current:**"), "{s}");
+    assert!(!s.contains("differs from a re-evaluation"), "{s}");
+
+    edit(
+        &p.join("studies/taylor-green.toml"),
+        "[profiles.full]\nestimated_runtime_s = 1200.0\n",
+        "[profiles.full]\nestimated_runtime_s = 1200.0\nparameters = { sample_dt = 0.01 }\n",
+    );
+    let s = summary(p);
+    assert!(s.contains("**Stale:**"), "{s}");
+    assert!(s.contains("`spec_hash.taylor-green`"), "{s}");
+    assert!(!s.contains("`spec_hash.dam-break`"), "{s}");
+
+    let claims = dir.join("claims.csv");
+    let t = read(&claims);
+    let tampered = ["not supported", "inconclusive"]
+        .iter()
+        .map(|v| t.replacen(&format!(",{v},"), ",supported,", 1))
+        .find(|x| *x != t)
+        .expect("a claim that is not supported");
+    std::fs::write(&claims, tampered).unwrap();
+    let s = summary(p);
+    assert!(s.contains("differs from a re-evaluation"), "{s}");
+    std::fs::remove_dir_all(p).unwrap();
+}
