@@ -829,12 +829,16 @@ impl<const D: usize, S: SolverShape<D>> Solver<D, S> {
         self.times.shapes += t1 - t0;
 
         // 2. Neighbours.
-        // The pair tensor's support is its own; the `isotropic` viscosity mode evaluates the
-        // round kernel, whose support |r| < h reaches pairs outside both stretched supports
-        // (across the axes, where b·h < |r| < h): both keep every pair in the ball.
+        // The pair tensor's support is its own: it keeps every pair in the ball. The
+        // `isotropic` viscosity mode evaluates the round kernel, whose support |r| < h
+        // reaches pairs outside both stretched supports (across the axes, where
+        // b·h < |r| < h): it keeps those too. Every pair left out contributes an exact zero
+        // to every sum, so the pruning changes no result.
         let round_viscosity = !self.metric_viscosity && self.viscosity != Viscosity::None;
-        let prune = if self.rule == PairRule::PairTensor || round_viscosity {
+        let prune = if self.rule == PairRule::PairTensor {
             Prune::Ball
+        } else if round_viscosity {
+            Prune::SupportOrRound
         } else {
             Prune::Support
         };

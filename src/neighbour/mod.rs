@@ -5,7 +5,9 @@
 //! kernel supports; for eSPH `a ≤ a_max`), with `r_ij = x_i − x_j` taken as the minimum image
 //! in periodic directions. [`Prune::Support`] keeps only pairs that lie inside at least one
 //! of the two actual kernel supports (`q_i < h` or `q_j < h`), which is exact for every pair
-//! rule whose kernels vanish outside both supports (`own`, `average`, `per_term`).
+//! rule whose kernels vanish outside both supports (`own`, `average`, `per_term`);
+//! [`Prune::SupportOrRound`] adds the pairs within the round radius `h`, for a method that
+//! also evaluates a round kernel.
 //!
 //! Lists are stored in CSR form per fixed-size chunk of query particles ([`CHUNK`]): each
 //! chunk is filled by one rayon task (gather style: a task writes only its own chunk, no
@@ -143,6 +145,11 @@ pub enum Prune {
     Ball,
     /// `|r| < max(a_i, a_j)·h` and (`q_i(r) < h` or `q_j(r) < h`).
     Support,
+    /// `|r| < max(a_i, a_j)·h` and (`q_i(r) < h` or `q_j(r) < h` or `|r| < h`): the pairs
+    /// of [`Prune::Support`] and of the round kernel of radius `h` (eSPH's `isotropic`
+    /// viscosity mode evaluates it, and it reaches pairs across the axes, `b·h < |r| < h`,
+    /// that lie outside both stretched supports).
+    SupportOrRound,
 }
 
 /// One neighbour of a query particle `i`.
@@ -328,6 +335,10 @@ pub(crate) fn accept<const D: usize, S: crate::smoothing::KernelShape<D>>(
         Prune::Support => {
             let h2 = h * h;
             ball & ((si.q2(r) < h2) | (sj.q2(r) < h2))
+        }
+        Prune::SupportOrRound => {
+            let h2 = h * h;
+            ball & ((si.q2(r) < h2) | (sj.q2(r) < h2) | (r.norm_squared() < h2))
         }
     }
 }

@@ -31,7 +31,7 @@
 
 use super::free_surface::{Column, Tank, check_lattice, check_wall_layers};
 use super::stability_map::{
-    by_group, cells, heat_maps, mean_sd, pm, root_cause_table, varying_axes,
+    by_group, cells, heat_maps, mean_sd, pm, root_cause_table, varying_axes, viability,
 };
 use crate::analytic::taylor_green::TaylorGreen;
 use crate::diagnostics::Instability;
@@ -81,7 +81,7 @@ struct TaylorGreenFlow {
 #[serde(deny_unknown_fields)]
 pub(super) struct Params {
     /// Which flow (the dam-break keys are unused by the Taylor–Green flow and the reverse).
-    flow: Flow,
+    pub(super) flow: Flow,
     taylor_green: TaylorGreenFlow,
     column: Column,
     tank: Tank,
@@ -485,6 +485,7 @@ impl Study for Stability {
             }
             md.push('\n');
         }
+        viability(&cells, &mut md);
         root_cause_table(&cells, &mut md);
         for (label, mut pts) in curves {
             pts.sort_by(|a, b| a.0.total_cmp(&b.0));

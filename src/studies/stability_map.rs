@@ -8,10 +8,12 @@
 //! groups varying over one and the same axis as the rows of one map; [`root_cause_table`]
 //! sets each compression failure's density against the lattice bias and the round kernel.
 //!
-//! Entry points: [`cells`], [`varying_axes`], [`heat_maps`], [`root_cause_table`],
+//! [`viability`] says, per flow, where stretched eSPH is stable (issue 14's "done when").
+//!
+//! Entry points: [`cells`], [`varying_axes`], [`heat_maps`], [`root_cause_table`], [`viability`],
 //! [`mean_sd`], [`pm`].
 
-use super::stability::{CODE_LETTER, CODE_MEANING, cfl, decode, realised_short_axis};
+use super::stability::{CODE_LETTER, CODE_MEANING, Flow, cfl, decode, realised_short_axis};
 use crate::report::plot::{HeatCell, HeatMap};
 use crate::study::{CaseError, SummaryInput};
 use std::collections::BTreeMap;
@@ -42,6 +44,8 @@ pub(super) struct Run {
 #[derive(Debug)]
 pub(super) struct Cell {
     pub(super) group: String,
+    /// The flow it runs.
+    pub(super) flow: Flow,
     /// The swept values that name the configuration (method fields without their
     /// `methods.<id>.` prefix), in sweep order.
     pub(super) axes: Vec<(String, String)>,
@@ -108,6 +112,7 @@ pub(super) fn cells(input: &SummaryInput<'_>) -> Result<Vec<Cell>, CaseError> {
                 let e = m.esph();
                 cells.push(Cell {
                     group: case.group.clone(),
+                    flow: p.flow,
                     axes,
                     method: m.id.clone(),
                     stretches: e.is_some_and(|e| e.gain > 0.0),
@@ -249,6 +254,137 @@ impl Cell {
             CODE_LETTER[most_frequent_failure(&next)].to_string()
         };
         (value, mark)
+    }
+}
+
+/// One paragraph per flow: of the eSPH cells that stretch (mean a ≥ [`STRETCHED_AT_FAILURE`]
+/// at their smallest λ_c), those stable in every replica at some λ_c of the sweep, in some
+/// replicas only, and in none; the largest stable step among them against SPH's in the same
+/// flow; or, when none is stable, the configuration that came closest (the largest share of
+/// stable replicas, then the largest a).
+pub(super) fn viability(cells: &[Cell], md: &mut String) {
+    let _ = writeln!(
+        md,
+        "### Where stretched eSPH is stable
+
+Per flow, over every configuration of the map whose kernels stretch (mean a ≥ {STRETCHED_AT_FAILURE} at the smallest λ_c): *stable* when every replica has a stable λ_c in the sweep, *partly* when some do. Steps are Δt·c₀/h at the largest stable λ_c (mean over replicas).
+"
+    );
+    for (flow, name) in [
+        (Flow::DamBreak, "The dam break (free surface)"),
+        (Flow::TaylorGreen, "The Taylor–Green vortex (confined)"),
+    ] {
+        let here: Vec<&Cell> = cells.iter().filter(|c| c.flow == flow).collect();
+        if here.is_empty() {
+            continue;
+        }
+        let describe = |c: &Cell| {
+            let members: Vec<&Cell> = here
+                .iter()
+                .copied()
+                .filter(|m| m.group == c.group)
+                .collect();
+            format!("{} (`{}`)", c.label(&varying_axes(&members)), c.group)
+        };
+        let step = |c: &Cell| mean_sd(c.limits().iter().map(|l| l.1)).0;
+        let share = |c: &Cell| {
+            let l = c.limits();
+            l.iter().filter(|x| x.0 > 0.0).count() as f64 / l.len().max(1) as f64
+        };
+        let stretched: Vec<&Cell> = here
+            .iter()
+            .copied()
+            .filter(|c| c.stretches && c.a_stretch() >= STRETCHED_AT_FAILURE)
+            .collect();
+        fn best_of<'c>(list: &[&'c Cell], step: impl Fn(&Cell) -> f64) -> Option<&'c Cell> {
+            list.iter()
+                .copied()
+                .filter(|c| step(c) > 0.0)
+                .max_by(|a, b| step(a).total_cmp(&step(b)))
+        }
+        let sph: Vec<&Cell> = here.iter().copied().filter(|c| !c.stretches).collect();
+        let stable: Vec<&Cell> = stretched
+            .iter()
+            .copied()
+            .filter(|c| share(c) == 1.0)
+            .collect();
+        let partly: Vec<&Cell> = stretched
+            .iter()
+            .copied()
+            .filter(|c| share(c) > 0.0 && share(c) < 1.0)
+            .collect();
+        let never: Vec<&Cell> = stretched
+            .iter()
+            .copied()
+            .filter(|c| share(c) == 0.0)
+            .collect();
+        let list = |v: &[&Cell]| v.iter().map(|c| describe(c)).collect::<Vec<_>>().join("; ");
+        let mut text = format!("**{name}**: {} stretched configurations. ", stretched.len());
+        if stable.is_empty() && partly.is_empty() {
+            let closest = stretched.iter().copied().max_by(|a, b| {
+                share(a)
+                    .total_cmp(&share(b))
+                    .then(a.a_stretch().total_cmp(&b.a_stretch()))
+            });
+            let _ = write!(
+                text,
+                "None is stable within the map; the closest is {}.",
+                closest.map_or("none".to_string(), |c| format!(
+                    "{} (mean a {:.2})",
+                    describe(c),
+                    c.a_stretch()
+                ))
+            );
+        } else {
+            let _ = write!(
+                text,
+                "Stable in {}: {}. ",
+                stable.len(),
+                if stable.is_empty() {
+                    "none".into()
+                } else {
+                    list(&stable)
+                }
+            );
+            if !partly.is_empty() {
+                let _ = write!(
+                    text,
+                    "Partly stable in {}: {}. ",
+                    partly.len(),
+                    list(&partly)
+                );
+            }
+            let _ = write!(
+                text,
+                "Unstable at every λ_c in {}{}. ",
+                never.len(),
+                if never.is_empty() {
+                    String::new()
+                } else {
+                    format!(": {}", list(&never))
+                }
+            );
+            if let Some(e) = best_of(&stretched, step) {
+                let _ = write!(
+                    text,
+                    "The largest stable step is {:.3} ({}, mean a {:.2})",
+                    step(e),
+                    describe(e),
+                    e.a_stretch()
+                );
+                match best_of(&sph, step) {
+                    Some(s) => {
+                        let _ = write!(text, ", against {:.3} for SPH ({}).", step(s), describe(s));
+                    }
+                    None => text.push('.'),
+                }
+            }
+        }
+        let _ = writeln!(
+            md,
+            "{text}
+"
+        );
     }
 }
 
@@ -445,6 +581,7 @@ mod tests {
     fn cell(replicas: &[&[(f64, usize)]]) -> Cell {
         Cell {
             group: "g".into(),
+            flow: Flow::DamBreak,
             axes: vec![("gain".into(), "100".into())],
             method: "esph".into(),
             stretches: true,
@@ -470,6 +607,52 @@ mod tests {
                 })
                 .collect(),
         }
+    }
+
+    #[test]
+    fn the_viability_paragraph_sorts_stretched_cells_by_how_many_replicas_hold() {
+        let named = |gain: &str, mut c: Cell| {
+            c.axes = vec![("gain".into(), gain.into())];
+            c
+        };
+        let mut sph = named("0", cell(&[&[(0.5, 0), (1.0, 0)]]));
+        sph.stretches = false;
+        sph.method = "sph".into();
+        let cells = vec![
+            sph,
+            named("100", cell(&[&[(0.5, 0), (1.0, 2)], &[(0.5, 0), (1.0, 0)]])),
+            named("200", cell(&[&[(0.5, 0)], &[(0.5, 2)]])),
+            named("400", cell(&[&[(0.5, 2)], &[(0.5, 3)]])),
+        ];
+        let mut md = String::new();
+        viability(&cells, &mut md);
+        assert!(md.contains("3 stretched configurations"), "{md}");
+        assert!(md.contains("Stable in 1: esph gain=100 (`g`)"), "{md}");
+        assert!(
+            md.contains("Partly stable in 1: esph gain=200 (`g`)"),
+            "{md}"
+        );
+        assert!(
+            md.contains("Unstable at every λ_c in 1: esph gain=400 (`g`)"),
+            "{md}"
+        );
+        // gain 100: replica limits 0.5 and 1.0 at b = 0.5, mean step 0.375; SPH 1.0·0.5.
+        assert!(
+            md.contains("The largest stable step is 0.375 (esph gain=100"),
+            "{md}"
+        );
+        assert!(
+            md.contains("against 0.500 for SPH (sph gain=0 (`g`))"),
+            "{md}"
+        );
+        assert!(!md.contains("Taylor–Green"), "no Taylor–Green cells: {md}");
+
+        let mut md = String::new();
+        viability(&cells[3..], &mut md);
+        assert!(
+            md.contains("None is stable within the map; the closest is esph (`g`) (mean a 1.20)"),
+            "{md}"
+        );
     }
 
     #[test]

@@ -257,6 +257,52 @@ pub fn write(
     })
 }
 
+/// One line per pick: the pair it chose (and how far eSPH stretches) and every paired
+/// test of it, ratio eSPH/SPH with its interval and verdict: where stretched eSPH was judged,
+/// and its accuracy and cost there against SPH.
+pub fn pick_lines(picks: &[Pick], claims: &[ClaimResult]) -> Vec<String> {
+    let num = |v: f64| crate::report::fmt_sig(v, 3);
+    picks
+        .iter()
+        .map(|p| {
+            let head = format!("`{}` ({})", p.spec.id, p.spec.study);
+            let Ok((s, e)) = p.chosen.clone() else {
+                return format!("{head}: no pair, {}", p.pair().err().unwrap_or_default());
+            };
+            let (sc, ec) = (&p.candidates[s], &p.candidates[e]);
+            let tests: Vec<String> = claims
+                .iter()
+                .flat_map(|c| &c.tests)
+                .filter(|t| t.spec.pick.as_deref() == Some(p.spec.id.as_str()))
+                .map(|t| {
+                    let interval = t.interval.map_or(String::new(), |(lo, hi, _)| {
+                        format!(" [{}, {}]", num(lo), num(hi))
+                    });
+                    format!(
+                        "`{}` {}{interval} ({}: {})",
+                        t.spec.metric,
+                        num(t.value),
+                        t.spec.rule_text(),
+                        t.verdict
+                    )
+                })
+                .collect();
+            format!(
+                "{head}: eSPH `{}` (mean a {}, largest {}) against SPH `{}`; eSPH/SPH {}",
+                ec.selector,
+                num(ec.stretch),
+                num(ec.a_max),
+                sc.selector,
+                if tests.is_empty() {
+                    "not judged".to_string()
+                } else {
+                    tests.join(", ")
+                }
+            )
+        })
+        .collect()
+}
+
 /// Headings one level down (a section inside another document).
 fn demoted(blocks: Vec<Block>) -> Vec<Block> {
     blocks
@@ -291,6 +337,7 @@ fn document(
          tables below read; the summary of any later run re-evaluates it and says whether the \
          specs changed since."
     )));
+    d.push(Block::Bullets(pick_lines(picks, claims)));
     d.blocks.extend(demoted(claims::blocks(claims)));
     d.blocks.extend(demoted(best_of::blocks(picks)));
     d.push(Block::Heading(2, "Provenance".into()));
@@ -434,7 +481,7 @@ pub fn blocks(
         ))),
     }
     match reevaluated {
-        Ok((_, claims, same)) => {
+        Ok((picks, claims, same)) => {
             if !same {
                 out.push(Block::Paragraph(format!(
                     "**Its `claims.csv` differs from a re-evaluation of its `metrics.csv` with \
@@ -452,6 +499,10 @@ pub fn blocks(
                 ]);
             }
             out.push(Block::Table(t));
+            out.push(Block::Paragraph(
+                "Per flow and resolution, the pair each rule chose and its paired ratios:".into(),
+            ));
+            out.push(Block::Bullets(pick_lines(picks, claims)));
         }
         Err(e) => out.push(Block::Paragraph(format!("**Cannot re-evaluate it:** {e}."))),
     }

@@ -128,9 +128,10 @@ fn ellipsoidal_shapes_match_brute_force_ball_and_support() {
         let s = ellipsoids::<2>(700, 1.8, 6);
         let ball = check(d, &x, &s, 0.06, Roles::all(700), Prune::Ball);
         let support = check(d, &x, &s, 0.06, Roles::all(700), Prune::Support);
+        let round = check(d, &x, &s, 0.06, Roles::all(700), Prune::SupportOrRound);
         assert!(
-            support < ball,
-            "pruning must remove pairs: {support} vs {ball}"
+            support < round && round < ball,
+            "pruning must remove pairs: {support} < {round} < {ball}"
         );
     }
     let d = unit_box::<3>().with_periodic([true, false, true]);
@@ -138,6 +139,35 @@ fn ellipsoidal_shapes_match_brute_force_ball_and_support() {
     let s = ellipsoids::<3>(900, 1.8, 8);
     check(d, &x, &s, 0.12, Roles::all(900), Prune::Ball);
     check(d, &x, &s, 0.12, Roles::all(900), Prune::Support);
+}
+
+#[test]
+fn support_or_round_is_the_support_pairs_and_the_ball_pairs_within_h() {
+    let d = unit_box::<2>().with_periodic([true, false]);
+    let x = cloud(600, &d, 11);
+    let s = ellipsoids::<2>(600, 1.8, 12);
+    let h = 0.06;
+    let roles = Roles::all(600);
+    let lists = |prune| brute_force(&d, &x, &s, h, roles, prune);
+    let (ball, support, round) = (
+        lists(Prune::Ball),
+        lists(Prune::Support),
+        lists(Prune::SupportOrRound),
+    );
+    let mut across = 0;
+    for i in 0..x.len() {
+        let expected: Vec<_> = ball[i]
+            .iter()
+            .filter(|n| support[i].contains(n) || n.r.norm() < h)
+            .copied()
+            .collect();
+        across += expected.len() - support[i].len();
+        assert_eq!(round[i], expected, "particle {i}");
+    }
+    assert!(
+        across > 0,
+        "some pairs lie within h but outside both stretched supports"
+    );
 }
 
 #[test]
