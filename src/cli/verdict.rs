@@ -44,6 +44,8 @@ pub struct VerdictArgs {
 /// Runs the studies the picks need and writes `reports/verdict-<profile>/`.
 pub fn verdict(root: &Path, a: &VerdictArgs) -> ExitCode {
     let start = Instant::now();
+    // The revision the runs start from (the tree may change while they run).
+    let revision = git_revision(root);
     let threads = match thread_count(a.jobs, false) {
         Ok(t) => t,
         Err(e) => {
@@ -155,7 +157,7 @@ pub fn verdict(root: &Path, a: &VerdictArgs) -> ExitCode {
     let metrics = verdict::metrics_read(&reduced, &data);
     let mut provenance = vec![
         ("profile".to_string(), a.profile.clone()),
-        ("git_revision".to_string(), git_revision(root)),
+        ("git_revision".to_string(), revision),
         ("date_utc".to_string(), utc_now()),
         (
             "command".to_string(),

@@ -1046,6 +1046,7 @@ impl<const D: usize, S: SolverShape<D>> Solver<D, S> {
                 },
                 k_pressure: kp,
                 k_density: kd,
+                density_is_pressure: kd.kind() == kp.kind() && kd.support() == kp.support(),
                 k_visc: &self.k_visc,
                 form: self.pressure_form,
                 viscosity: self.viscosity,
@@ -1522,6 +1523,9 @@ struct ForceContext<'a, const D: usize, S, KD, KP> {
     visc_rule: PairRule,
     k_pressure: &'a KP,
     k_density: &'a KD,
+    /// The density kernel is the pressure kernel (the same kind and support): the density
+    /// gradient of a pair is then the pressure gradient already evaluated, bit for bit.
+    density_is_pressure: bool,
     k_visc: &'a ViscosityLaplacian<D>,
     form: PressureForm,
     viscosity: Viscosity,
@@ -1654,6 +1658,9 @@ impl<const D: usize, S: SolverShape<D>, KD: Kernel<D>, KP: Kernel<D>>
         // with the pressure itself (the neighbourhood mean varies along a body, so the
         // subtracted wall terms would not integrate to the body's pressure force).
         let (mut lost_p, mut lost_x) = (Vector::<D>::zeros(), Vector::<D>::zeros());
+        // `D_i / (δ h_s c₀)`: the density diffusion from the fluid neighbours.
+        let mut diffusion_sum = 0.0;
+        let zero = Vector::<D>::zeros();
         for nb in neighbours {
             let j = nb.j as usize;
             let r = &nb.r;
@@ -1726,9 +1733,32 @@ impl<const D: usize, S: SolverShape<D>, KD: Kernel<D>, KP: Kernel<D>>
             } else {
                 self.v[j]
             };
-            if !PLAIN && self.continuity {
-                let gd = S::pair_from(self.rule, self.k_density, &geom);
-                drho += m_j * (v_i - v_j).dot(&((gd.grad_i + gd.grad_j) * 0.5));
+            // The pair rule's mean density-kernel gradient, for continuity and for the
+            // density diffusion (which sums over fluid neighbours apart, in list order, so
+            // that adding it leaves the rest of the sum unchanged).
+            let diffusing = !wall && self.diffusion.is_some();
+            if (!PLAIN && self.continuity) || diffusing {
+                let gd = if self.density_is_pressure {
+                    pk
+                } else {
+                    S::pair_from(self.rule, self.k_density, &geom)
+                };
+                let mean = (gd.grad_i + gd.grad_j) * 0.5;
+                if !PLAIN && self.continuity {
+                    drho += m_j * (v_i - v_j).dot(&mean);
+                }
+                if let (true, Some((diffusion, _))) = (diffusing, &self.diffusion) {
+                    diffusion_sum += diffusion.pair(
+                        rho_i,
+                        rho_j,
+                        r,
+                        &mean,
+                        self.vol[j],
+                        self.grad_rho.get(i).unwrap_or(&zero),
+                        self.grad_rho.get(j).unwrap_or(&zero),
+                        &self.rho0_g_over_c2,
+                    );
+                }
             }
             if wall && !self.no_slip {
                 continue;
@@ -1801,8 +1831,8 @@ impl<const D: usize, S: SolverShape<D>, KD: Kernel<D>, KP: Kernel<D>>
             // Zero without density relaxation, which `new` refuses for summation density.
             drho += sponge.density_rate(&self.x[i], rho_i, self.rho0_visc);
         }
-        if let Some((diffusion, coefficient)) = &self.diffusion {
-            drho += coefficient * self.diffusion_rate(i, neighbours, diffusion);
+        if let Some((_, coefficient)) = &self.diffusion {
+            drho += coefficient * diffusion_sum;
         }
         Forces {
             acc: a,
@@ -1836,36 +1866,6 @@ impl<const D: usize, S: SolverShape<D>, KD: Kernel<D>, KP: Kernel<D>>
                 Vector::<D>::zeros()
             },
         }
-    }
-
-    /// `D_i / (δ h_s c₀)`: the density diffusion of fluid particle `i` from its fluid
-    /// neighbours, with the pair rule's mean density-kernel gradient (a loop of its own, so
-    /// that the force loop is unchanged when the term is off).
-    fn diffusion_rate(
-        &self,
-        i: usize,
-        neighbours: &[crate::neighbour::Neighbour<D>],
-        diffusion: &DensityDiffusion,
-    ) -> f64 {
-        let zero = Vector::<D>::zeros();
-        let grad_rho = |k: usize| self.grad_rho.get(k).unwrap_or(&zero);
-        let si = &self.shapes[i];
-        let mut sum = 0.0;
-        for nb in neighbours.iter().filter(|nb| (nb.j as usize) < self.nf) {
-            let j = nb.j as usize;
-            let gd = S::pair(self.rule, self.k_density, si, &self.shapes[j], &nb.r);
-            sum += diffusion.pair(
-                self.rho[i],
-                self.rho[j],
-                &nb.r,
-                &((gd.grad_i + gd.grad_j) * 0.5),
-                self.vol[j],
-                grad_rho(i),
-                grad_rho(j),
-                &self.rho0_g_over_c2,
-            );
-        }
-        sum
     }
 
     /// `½(g_i + g_j)` (metric mode) or the isotropic gradient (control).
