@@ -8,7 +8,8 @@
 //! condition, an inviscid fluid with `c₀ = mach_factor·sqrt(2gh₀)`, `h₀ = column.height`; the
 //! methods are entries of `studies/methods.toml`. Wall pressure probes
 //! (`[parameters.pressure]`, one on each end wall by default: their series must mirror each
-//! other).
+//! other). With `jitter > 0` the left column starts displaced by up to `jitter·Δx`, seeded
+//! by the case's `replica`, before it is mirrored: the `best_*` groups' replicas.
 //!
 //! Metrics per case: `symmetry_error_mean_dx` and `symmetry_error_max_dx` over time (the mean
 //! distance from each particle's mirror image to the nearest particle, in `Δx`: exact
@@ -16,7 +17,8 @@
 //! speed, fitted by least squares while it is between `front_fit_from` and `front_fit_to`
 //! column widths from its wall, over Ritter's dry-bed value `2·sqrt(g h₀)`), and, for n² = 2,
 //! `front_speed_over_martin_moyce` (over the slope of Martin & Moyce's Table 2 in the same
-//! window: until the fronts meet, each half is their dam break), `jet_peak_over_h0`
+//! window: until the fronts meet, each half is their dam break) and
+//! `front_speed_rel_err_martin_moyce` (its distance from 1), `jet_peak_over_h0`
 //! (the highest particle with neighbours in the central strip `|x − L/2| < 2Δx`),
 //! `droplets_max` and `droplets_end` (connected components of fewer than
 //! `front.min_neighbours + 1` particles), `energy_loss_frac`, the harness's standard
@@ -27,7 +29,7 @@ use super::free_surface::{
     self, Neighbourhood, Setup, energies, pressure_summary, read_reference, snapshot_picture,
     wall_positions,
 };
-use crate::harness::{FlowRun, Schedule, slug};
+use crate::harness::{FlowRun, Schedule, ensemble, slug};
 use crate::math::Vector;
 use crate::particles::{Kind, Particles};
 use crate::report::plot::{Axis, Curve, FieldPicture, Figure};
@@ -54,7 +56,15 @@ struct Params {
     front_fit_to: f64,
     /// Snapshot times in units of `sqrt(h₀/g)`.
     snapshots: Vec<f64>,
+    /// Initial disorder of the left column before it is mirrored (the two stay mirror
+    /// images): each fluid coordinate displaced uniformly in `[−jitter, jitter]·Δx`, seeded
+    /// by the case's `replica` (a fresh pair of columns per replica, the same for every
+    /// method).
+    jitter: f64,
 }
+
+/// Seed of the initial disorder of replica `r`: [`JITTER_SEED`]` + r`.
+const JITTER_SEED: u64 = 0xc011_0000;
 
 /// The time unit `sqrt(h₀/g)`.
 fn time_unit(s: &Setup) -> f64 {
@@ -88,13 +98,23 @@ fn decode(case: &Case) -> Result<Decoded, InputError> {
             "the fit window must satisfy 1 ≤ from < to and end before the tank centre".into(),
         ));
     }
+    if !(0.0..=0.3).contains(&p.jitter) {
+        return Err(bad(
+            "jitter",
+            format!("must be in [0, 0.3] (Δx), got {}", p.jitter),
+        ));
+    }
     Ok(d)
 }
 
-/// The two-column scene: a dam-break tank with the column mirrored to the far end.
-fn scene(s: &Setup, h: f64) -> crate::scene::Scene<2> {
+/// The two-column scene: a dam-break tank with the column, displaced by `jitter` (amplitude,
+/// seed) if given, mirrored to the far end.
+fn scene(s: &Setup, h: f64, jitter: Option<(f64, u64)>) -> crate::scene::Scene<2> {
     let mut scene = s.scene(h);
     let nf = scene.particles.n_fluid();
+    if let Some((amplitude, seed)) = jitter {
+        crate::scene::jitter(&mut scene.particles.x[..nf], amplitude, seed);
+    }
     for i in 0..nf {
         let x = scene.particles.x[i];
         let (m, rho) = (scene.particles.m[i], scene.particles.rho[i]);
@@ -139,7 +159,17 @@ fn run_case(d: &Decoded, case: &Case, progress: &Progress) -> Result<CaseOutput,
     let err = |m: String| CaseError::new(label, m);
     let dx = s.dx();
     let unit = time_unit(s);
-    let mut scene = scene(s, d.method.h(dx));
+    let jitter = if p.jitter > 0.0 {
+        let r = case
+            .params
+            .get(ensemble::REPLICA_KEY)
+            .map_or(Ok(0), ensemble::replica)
+            .map_err(err)?;
+        Some((p.jitter * dx, JITTER_SEED + r))
+    } else {
+        None
+    };
+    let mut scene = scene(s, d.method.h(dx), jitter);
     let mut probes = s.probes(&mut scene);
     let mut run = FlowRun::new(
         label,
@@ -165,7 +195,12 @@ fn run_case(d: &Decoded, case: &Case, progress: &Progress) -> Result<CaseOutput,
     let mut fit_points = Vec::new();
     let (mut sym_mean_max, mut sym_max, mut jet_peak, mut droplets_max, mut droplets_end) =
         (0.0_f64, 0.0_f64, 0.0_f64, 0usize, 0usize);
-    let snapshot_times: Vec<f64> = p.snapshots.iter().map(|s| s * unit).collect();
+    // A replica is a statistical draw of its configuration: its metrics, not its pictures.
+    let snapshot_times: Vec<f64> = if ensemble::is_replica(&case.params) {
+        Vec::new()
+    } else {
+        p.snapshots.iter().map(|s| s * unit).collect()
+    };
     let mut snapshots = Schedule::at(&snapshot_times);
     let mut sampling = Schedule::every(p.sample_dt * unit, p.sample_dt * unit);
     let mut observe = |parts: &Particles<2>, t: f64| {
@@ -251,6 +286,10 @@ fn run_case(d: &Decoded, case: &Case, progress: &Progress) -> Result<CaseOutput,
         let mm = slope(&window) / 2.0;
         out.metric("martin_moyce_front_speed_over_ritter", mm);
         out.metric("front_speed_over_martin_moyce", speed / ritter / mm);
+        out.metric(
+            "front_speed_rel_err_martin_moyce",
+            (speed / ritter / mm - 1.0).abs(),
+        );
     }
     out.metric("front_fit_points", fit_points.len() as f64);
     out.metric("jet_peak_over_h0", jet_peak / s.column.height);
@@ -378,6 +417,10 @@ impl Study for CollidingColumns {
                 g("a_max"),
                 g("wall_s")
             );
+            // Replicas are statistical draws: the table lists them, the figures do not.
+            if ensemble::is_replica(&case.params) {
+                continue;
+            }
             let rows: Vec<&Vec<f64>> = out
                 .series
                 .iter()

@@ -6,7 +6,7 @@
 //! current summary spec.
 //!
 //! The scratch project's full profile shrinks the best groups (Taylor–Green nx = 14 to
-//! t = 0.2, the dam break at H/Δx = 10) so the machinery runs in seconds; what it tests is the
+//! t = 0.2, the dam break at H/Δx = 10, the colliding columns at h₀/Δx = 10) so the machinery runs in seconds; what it tests is the
 //! plumbing, not the physics.
 
 use crate::project::{edit, esph_ci, root, scratch_project};
@@ -70,12 +70,20 @@ fn esph_verdict_writes_small_files_that_the_summary_checks() {
          sweep.best_coarse = { resolution = [10.0] }\n\
          sweep.best_fine = { resolution = [10.0] }\n",
     );
+    edit(
+        &p.join("studies/colliding-columns.toml"),
+        "[profiles.full]\nestimated_runtime_s = 900.0\n",
+        "[profiles.full]\nestimated_runtime_s = 900.0\n\
+         sweep.best_coarse = { resolution = [10.0] }\n\
+         sweep.best_fine = { resolution = [10.0] }\n",
+    );
     let p = p.as_path();
     let o = esph(p, &["verdict", "--jobs", "1"]);
     assert_eq!(o.status.code(), Some(0), "{}", text(&o));
     let out = String::from_utf8_lossy(&o.stdout).into_owned();
     assert!(out.contains("taylor-green: 64 cases (0 cached)"), "{out}");
     assert!(out.contains("dam-break: 64 cases (0 cached)"), "{out}");
+    assert!(out.contains("colliding-columns: 64 cases (0 cached)"), "{out}");
     let dir = p.join("reports/verdict-full");
     for f in [
         "claims.csv",
