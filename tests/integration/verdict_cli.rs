@@ -83,7 +83,10 @@ fn esph_verdict_writes_small_files_that_the_summary_checks() {
     let out = String::from_utf8_lossy(&o.stdout).into_owned();
     assert!(out.contains("taylor-green: 64 cases (0 cached)"), "{out}");
     assert!(out.contains("dam-break: 64 cases (0 cached)"), "{out}");
-    assert!(out.contains("colliding-columns: 64 cases (0 cached)"), "{out}");
+    assert!(
+        out.contains("colliding-columns: 64 cases (0 cached)"),
+        "{out}"
+    );
     let dir = p.join("reports/verdict-full");
     for f in [
         "claims.csv",
