@@ -21,7 +21,7 @@
 //!   with `[[baselines]]` entries or a baseline file;
 //! - `esph verdict [--profile full] [--jobs N] [--fresh]` runs the sweep groups the
 //!   best-against-best picks need and writes the profile's verdict as small files,
-//!   `reports/verdict-<profile>/` ([`crate::summary::verdict`], [`verdict`]);
+//!   `reports/verdict-<profile>/` ([`crate::summary::verdict`]);
 //! - `esph baseline accept [id…] [--profile P]` promotes pending `.new` files (without ids:
 //!   every pending file of the profile);
 //! - `esph baseline ensemble [id…] [--profile P] [--members N] [--reports DIR] [--jobs J]`
@@ -138,7 +138,7 @@ pub enum Command {
     /// Run studies and write their reports.
     Run(RunArgs),
     /// Compute a profile's best-against-best verdict (the picks and the paired claim
-    /// tests of studies/summary.toml) and write it to reports/verdict-<profile>/, the small
+    /// tests of studies/summary.toml) and write it to `reports/verdict-<profile>/`, the small
     /// files committed for the full profile.
     Verdict(verdict::VerdictArgs),
     /// Assemble study reports from the case cache (with study ids), then rewrite the

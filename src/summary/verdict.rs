@@ -8,7 +8,7 @@
 //! [`groups_needed`]), into `reports/verdict-<profile>-runs/` (with its own case cache; not
 //! committed), evaluates the picks and the `compare = "paired"` claim tests exactly as the
 //! summary does ([`evaluate`]: the same rule, the same Holm family), and writes
-//! `reports/verdict-<profile>/` whole or not at all ([`write`]):
+//! `reports/verdict-<profile>/` whole or not at all ([`write()`]):
 //!
 //! - `claims.csv` and `picks.csv`, in the summary's formats;
 //! - `metrics.csv` (`study,case,metric,value`): every metric the picks and the tests read, of
@@ -25,7 +25,7 @@
 //! again. Code changes are visible only through the revision it records.
 //!
 //! Entry points: [`groups_needed`], [`paired_only`], [`evaluate`], [`metrics_read`],
-//! [`fingerprints`], [`write`], [`Committed`], [`blocks`].
+//! [`fingerprints`], [`write()`], [`Committed`], [`blocks`].
 
 use super::best_of::{self, Pick};
 use super::claims::{self, ClaimResult};
