@@ -21,7 +21,7 @@
 //! `replica`; the regression gate's `esph baseline ensemble` sets `ensemble_member`; the two
 //! compose.
 //!
-//! Entry points: [`take`], [`take_replica`], [`seed`], [`perturb`], [`KEY`], [`REPLICA_KEY`],
+//! Entry points: [`take`], [`take_replica`], [`replica_of`], [`seed`], [`perturb`], [`KEY`], [`REPLICA_KEY`],
 //! [`ENSEMBLE_JITTER`].
 
 use crate::scene::{self, Scene};
@@ -67,13 +67,16 @@ pub fn take_replica(params: &mut Table) -> Result<u64, String> {
     params.remove(REPLICA_KEY).map_or(Ok(0), |v| replica(&v))
 }
 
+/// The replica a case's parameters name (0 when absent); `Err` says what is allowed.
+pub fn replica_of(params: &Table) -> Result<u64, String> {
+    params.get(REPLICA_KEY).map_or(Ok(0), replica)
+}
+
 /// Whether a case's parameters name a replica r > 0: a statistical draw of its configuration,
 /// which a study reports in its tables and metrics but leaves out of the figures and
 /// resolution curves that show one run per configuration.
 pub fn is_replica(params: &Table) -> bool {
-    params
-        .get(REPLICA_KEY)
-        .is_some_and(|v| replica(v).is_ok_and(|r| r > 0))
+    replica_of(params).is_ok_and(|r| r > 0)
 }
 
 /// The replica a parameter value names.

@@ -142,10 +142,8 @@ pub fn resolve<const D: usize>(
         Some(v) => ensemble::member(v).map_err(|m| case.invalid(ensemble::KEY, m))?,
         None => 0,
     };
-    let replica = match case.params.get(ensemble::REPLICA_KEY) {
-        Some(v) => ensemble::replica(v).map_err(|m| case.invalid(ensemble::REPLICA_KEY, m))?,
-        None => 0,
-    };
+    let replica =
+        ensemble::replica_of(&case.params).map_err(|m| case.invalid(ensemble::REPLICA_KEY, m))?;
     method.start_seed = ensemble::seed(member, replica);
     Ok(method)
 }

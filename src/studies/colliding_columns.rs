@@ -160,11 +160,7 @@ fn run_case(d: &Decoded, case: &Case, progress: &Progress) -> Result<CaseOutput,
     let dx = s.dx();
     let unit = time_unit(s);
     let jitter = if p.jitter > 0.0 {
-        let r = case
-            .params
-            .get(ensemble::REPLICA_KEY)
-            .map_or(Ok(0), ensemble::replica)
-            .map_err(err)?;
+        let r = ensemble::replica_of(&case.params).map_err(err)?;
         Some((p.jitter * dx, JITTER_SEED + r))
     } else {
         None

@@ -209,11 +209,7 @@ fn run_case(d: &Decoded, case: &Case, progress: &Progress) -> Result<CaseOutput,
     let dx = s.dx();
     let mut scene = s.scene(d.method.h(dx));
     if p.jitter > 0.0 {
-        let r = case
-            .params
-            .get(ensemble::REPLICA_KEY)
-            .map_or(Ok(0), ensemble::replica)
-            .map_err(err)?;
+        let r = ensemble::replica_of(&case.params).map_err(err)?;
         let n = scene.particles.n_fluid();
         scene::jitter(&mut scene.particles.x[..n], p.jitter * dx, JITTER_SEED + r);
     }

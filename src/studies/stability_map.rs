@@ -84,12 +84,8 @@ pub(super) fn cells(input: &SummaryInput<'_>) -> Result<Vec<Cell>, CaseError> {
             .iter()
             .filter_map(|(k, v)| axis_name(k).map(|n| (n, crate::study::sweep::format_value(v))))
             .collect();
-        let replica = match case.params.get(crate::harness::ensemble::REPLICA_KEY) {
-            Some(v) => {
-                crate::harness::ensemble::replica(v).map_err(|e| CaseError::new(&case.label, e))?
-            }
-            None => 0,
-        };
+        let replica = crate::harness::ensemble::replica_of(&case.params)
+            .map_err(|e| CaseError::new(&case.label, e))?;
         let run = Run {
             cfl: cfl(&m).unwrap_or(f64::NAN),
             code: (out.get("failure_code").unwrap_or(f64::NAN) as usize).min(7),

@@ -693,6 +693,19 @@ impl Verdict {
     }
 }
 
+/// One row per claim: the claim, its verdict and the evidence line.
+pub fn verdict_table(claims: &[ClaimResult]) -> Block {
+    let mut t = Table::new(&["claim", "verdict", "evidence"]);
+    for c in claims {
+        t.row(vec![
+            format!("{} (`{}`)", c.claim, c.id).into(),
+            Cell::toned(c.verdict.to_string(), c.verdict.tone()),
+            c.summary.clone().into(),
+        ]);
+    }
+    Block::Table(t)
+}
+
 /// The claims section of the summary report.
 pub fn blocks(claims: &[ClaimResult]) -> Vec<Block> {
     let mut out = vec![
@@ -703,15 +716,7 @@ pub fn blocks(claims: &[ClaimResult]) -> Vec<Block> {
                 .into(),
         ),
     ];
-    let mut t = Table::new(&["claim", "verdict", "evidence"]);
-    for c in claims {
-        t.row(vec![
-            format!("{} (`{}`)", c.claim, c.id).into(),
-            Cell::toned(c.verdict.to_string(), c.verdict.tone()),
-            c.summary.clone().into(),
-        ]);
-    }
-    out.push(Block::Table(t));
+    out.push(verdict_table(claims));
     out.push(Block::Heading(3, "Tests".into()));
     out.push(Block::Paragraph(
         "A paired test's interval is the unadjusted 95 % Student-t interval of its ratio; its \

@@ -490,15 +490,7 @@ pub fn blocks(
                      again."
                 )));
             }
-            let mut t = Table::new(&["claim", "verdict", "evidence"]);
-            for c in claims {
-                t.row(vec![
-                    format!("{} (`{}`)", c.claim, c.id).into(),
-                    crate::report::document::Cell::toned(c.verdict.to_string(), c.verdict.tone()),
-                    c.summary.clone().into(),
-                ]);
-            }
-            out.push(Block::Table(t));
+            out.push(claims::verdict_table(claims));
             out.push(Block::Paragraph(
                 "Per flow and resolution, the pair each rule chose and its paired ratios:".into(),
             ));

@@ -9,22 +9,13 @@
 //! the statistical gate of a chaotic flow does too: the dam break's SPH with a 10 % larger
 //! artificial viscosity leaves the ensemble's tolerance on every gated row.
 
-use crate::project::{copy_dir, edit, esph_ci, root, scratch_project};
+use crate::project::{copy_dir, edit, esph_ci, root, scratch_project, text};
 use std::path::{Path, PathBuf};
 use std::process::Output;
 
 /// Runs the binary in `cwd`; `ci` sets or removes the `CI` variable.
 fn esph(cwd: &Path, ci: bool, args: &[&str]) -> Output {
     esph_ci(cwd, ci.then_some("1"), args)
-}
-
-fn text(o: &Output) -> String {
-    format!(
-        "status {:?}\nstdout:\n{}\nstderr:\n{}",
-        o.status.code(),
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    )
 }
 
 /// A scratch project with the real study files and accepted baselines, and a fresh quick

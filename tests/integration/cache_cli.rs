@@ -6,21 +6,12 @@
 //! metrics of one run; bad keys and shards are usage errors (exit status 2) found before
 //! anything runs; a damaged entry is recomputed; a case that timed out is not stored.
 
-use crate::project::{edit, esph_ci, scratch_project};
+use crate::project::{edit, esph_ci, read, scratch_project, text};
 use std::path::{Path, PathBuf};
 use std::process::Output;
 
 fn esph(cwd: &Path, args: &[&str]) -> Output {
     esph_ci(cwd, None, args)
-}
-
-fn text(o: &Output) -> String {
-    format!(
-        "status {:?}\nstdout:\n{}\nstderr:\n{}",
-        o.status.code(),
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    )
 }
 
 /// Runs and expects exit status `code`; returns stdout.
@@ -33,10 +24,6 @@ fn esph_ok(cwd: &Path, code: i32, args: &[&str]) -> String {
 /// A scratch project: the real `studies/` and `reference/`.
 fn project(name: &str) -> PathBuf {
     scratch_project("cache", name)
-}
-
-fn read(p: &Path) -> String {
-    std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
 }
 
 /// `metrics.csv` without the wall-clock timings (`wall_s`, `pass_wall_s.<pass>`).

@@ -3,6 +3,7 @@
 //! the library, wall pressure probes leave the flow untouched and read the hydrostatic
 //! pressure of a resting column.
 
+use crate::project::read;
 use esph::harness::{MethodEntry, Physics, PressureProbe, ResolvedMethod};
 use esph::method::{RunConfig, Simulation};
 use esph::scene::{Scene, couette, dam_break, hydrostatic_tank};
@@ -191,10 +192,6 @@ fn a_probe_at_the_foot_of_a_settled_column_reads_rho_g_depth() {
         (p - expected).abs() < 0.03,
         "p/(ρgH) = {p}, hydrostatic Shepard mean {expected}"
     );
-}
-
-fn read(p: &std::path::Path) -> String {
-    std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
 }
 
 /// The README's comparison with measured pressures, at a coarse resolution, with VTK output:

@@ -9,6 +9,7 @@
 //! left in `target/tmp/index-screenshot-<width>.png`.
 
 use crate::browser;
+use crate::project::read;
 
 use esph::study::spec::StudySpec;
 use std::collections::BTreeSet;
@@ -78,10 +79,6 @@ fn every_spec_parses_and_every_reference_file_exists() {
             );
         }
     }
-}
-
-fn read(p: &Path) -> String {
-    std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
 }
 
 #[test]

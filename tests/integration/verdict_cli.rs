@@ -9,7 +9,7 @@
 //! t = 0.2, the dam break at H/Δx = 10, the colliding columns at h₀/Δx = 10) so the machinery runs in seconds; what it tests is the
 //! plumbing, not the physics.
 
-use crate::project::{edit, esph_ci, root, scratch_project};
+use crate::project::{edit, esph_ci, read, root, scratch_project, text};
 use esph::summary::verdict::Committed;
 use esph::summary::{SUMMARY_SPEC, SummarySpec};
 use std::path::Path;
@@ -17,19 +17,6 @@ use std::process::Output;
 
 fn esph(cwd: &Path, args: &[&str]) -> Output {
     esph_ci(cwd, None, args)
-}
-
-fn text(o: &Output) -> String {
-    format!(
-        "status {:?}\nstdout:\n{}\nstderr:\n{}",
-        o.status.code(),
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    )
-}
-
-fn read(p: &Path) -> String {
-    std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
 }
 
 fn registered() -> Vec<&'static str> {

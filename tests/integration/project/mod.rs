@@ -1,7 +1,7 @@
 //! Scratch projects for the tests that drive the binary: the checkout's root, a flat copy of
 //! one of its folders, and the binary run in a directory with `CI` set or removed.
 //!
-//! Entry points: [`root`], [`copy_dir`], [`esph_ci`].
+//! Entry points: [`root`], [`copy_dir`], [`esph_ci`], [`text`], [`read`].
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -31,6 +31,21 @@ pub fn esph_ci(cwd: &Path, ci: Option<&str>, args: &[&str]) -> Output {
         None => c.env_remove("CI"),
     };
     c.output().expect("binary runs")
+}
+
+/// A run's exit status, stdout and stderr, for assertion messages.
+pub fn text(o: &Output) -> String {
+    format!(
+        "status {:?}\nstdout:\n{}\nstderr:\n{}",
+        o.status.code(),
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    )
+}
+
+/// The text of a file the test expects to exist (a panic names the file).
+pub fn read(p: &Path) -> String {
+    std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
 }
 
 /// A scratch project `<tmp>/esph-<prefix>-<name>-<pid>` holding copies of the real
