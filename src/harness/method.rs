@@ -273,13 +273,14 @@ impl MethodEntry {
                 e.a_max, e.gain
             ));
         }
-        if let Method::Asph(t) = &method
-            && !((1.0..=A_MAX_LIMIT).contains(&t.a_max) && (0.0..=1.0).contains(&t.relaxation))
-        {
-            return Err(format!(
-                "a_max = {} must be in [1, {A_MAX_LIMIT}] and relaxation = {} in [0, 1]",
-                t.a_max, t.relaxation
-            ));
+        if let Method::Asph(t) = &method {
+            if !((1.0..=A_MAX_LIMIT).contains(&t.a_max) && (0.0..=1.0).contains(&t.relaxation)) {
+                return Err(format!(
+                    "a_max = {} must be in [1, {A_MAX_LIMIT}] and relaxation = {} in [0, 1]",
+                    t.a_max, t.relaxation
+                ));
+            }
+            crate::method::asph::AsphRun::new(t)?;
         }
         let h = self.support_over_dx * dx;
         if let (Some(rule), Method::Esph(e)) = (&self.stretch, &mut method) {

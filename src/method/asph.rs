@@ -55,11 +55,19 @@
 //!
 //! with `ω = relaxation` per step (default 0.2, the lower end of Spheral's blend weight
 //! `0.2(1 + s)`). `ω = 0` is Owen 1998's evolution alone; `ω = 1` takes the neighbourhood's
-//! shape every step. **Scale**: `det G = 1` keeps the kernel's volume (and so the neighbour
-//! count at `ρ₀`) that of SPH: a weakly compressible liquid keeps `|ρ/ρ₀ − 1|` within a few per
-//! cent, so a neighbour-count target would move `det G` by the same few per cent, and the
-//! constant volume lets the cap `a_max` compare with eSPH's directly. The semi-axes are
-//! clamped into `[b(a_max), a_max]` (eSPH's short axis at the cap, `b = a^(−1/(D−1))`).
+//! shape every step. **Scale** ([`AsphScale`]): by default `det G = 1` keeps the kernel's
+//! volume (and so the neighbour count at `ρ₀`) that of SPH, and the constant volume lets the
+//! cap `a_max` compare with eSPH's directly. `scale = "density"` sets `det G = ρ_i/ρ₀` after
+//! the shape, Owen 1998's neighbour-count target for particles of equal mass: a weakly
+//! compressible liquid keeps `|ρ/ρ₀ − 1|` within a few per cent, so it moves the kernel's
+//! volume by the same few per cent. The kernel is `det G · w(|G r|)` either way. It needs a
+//! gradient-based viscosity (Morris 1997 or Monaghan 1992): the Müller 2003 Laplacian
+//! kernel's value, read at `q = |G r|`, would miss the scale's `det G^(2/D)`. The semi-axes
+//! are clamped into `[b(a_max), a_max]` (eSPH's short axis at the cap, `b = a^(−1/(D−1))`),
+//! the cap winning over the scale where they conflict. Measured (full profiles): in the
+//! Taylor–Green vortex, the dam break and the hydrostatic column the density scale moves the
+//! headline metrics by less than the seed-to-seed scatter (`studies/*.toml`, groups
+//! `asph_scale`).
 //! Shifting regularises the particle distribution and so pulls the ideal shape towards the
 //! round one: run ASPH with and without it.
 //!
@@ -92,6 +100,23 @@ fn a_max() -> f64 {
 }
 fn relaxation() -> f64 {
     0.2
+}
+
+/// How ASPH sets the kernel's scale, `det G` (the shape, [`AsphRun::update`], sets its axes).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum AsphScale {
+    /// `det G = 1`: SPH's kernel volume whatever the density (the default).
+    #[default]
+    Unit,
+    /// `det G = ρ_i/ρ₀`: the kernel's volume `h^D/det G` follows the particle's volume
+    /// `m/ρ_i`, so the mass inside the kernel, and with equal masses the neighbour count,
+    /// stays that of the fluid at rest: Owen et al. 1998's neighbour-count target for the
+    /// ideal `H` (`h ∝ (m/ρ)^(1/D)`, the variable-`h` rule of Springel & Hernquist 2002), set
+    /// exactly each step rather than relaxed, as far as the cap on the semi-axes allows. The
+    /// reported `a` is then the long semi-axis with the scale in it (below 1 for a round
+    /// kernel in compressed fluid).
+    Density,
 }
 
 /// ASPH: the SPH terms plus the smoothing tensor's options.
@@ -131,6 +156,9 @@ pub struct AsphTerms {
     /// `ω`, the weight of the ideal shape per step (default 0.2; 0: evolution only).
     #[serde(default = "relaxation")]
     pub relaxation: f64,
+    /// The kernel's scale (default `unit`, `det G = 1`).
+    #[serde(default)]
+    pub scale: AsphScale,
     /// How two shapes share a pair.
     #[serde(default)]
     pub pair_rule: PairRule,
@@ -169,6 +197,7 @@ impl AsphTerms {
             shifting: t.shifting,
             a_max,
             relaxation,
+            scale: AsphScale::Unit,
             pair_rule,
             viscosity_mode: ViscosityMode::default(),
         }
@@ -189,13 +218,15 @@ pub const VOTE_ITERATIONS: usize = 4;
 /// The vote's radius `R` over the particle spacing.
 pub const VOTE_RADIUS_OVER_DX: f64 = 2.0;
 
-/// The run-time part of ASPH: the cap and the relaxation weight.
+/// The run-time part of ASPH: the cap, the relaxation weight and the scale rule.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct AsphRun {
     /// Cap on the semi-axes.
     pub a_max: f64,
     /// `ω` per step.
     pub relaxation: f64,
+    /// How `det G` is set.
+    pub scale: AsphScale,
 }
 
 impl AsphRun {
@@ -210,21 +241,31 @@ impl AsphRun {
                 t.relaxation
             ));
         }
+        if t.scale == AsphScale::Density && matches!(t.viscosity, Viscosity::Muller2003 { .. }) {
+            return Err(
+                "ASPH scale = \"density\" needs viscosity morris1997 or monaghan1992: \
+                 the muller2003 Laplacian kernel does not carry the scale's factor"
+                    .into(),
+            );
+        }
         Ok(Self {
             a_max: t.a_max,
             relaxation: t.relaxation,
+            scale: t.scale,
         })
     }
 
-    /// The next shape of a particle with shape `s`, velocity gradient `l` and ideal metric
-    /// `ideal` ([`Self::vote`]; `None`: no vote, the evolution alone) over a step `dt` (see
-    /// the module doc). A step that would make the metric singular (`det F ≤ 0`: the flow
-    /// folds the kernel within one step) keeps the shape.
+    /// The next shape of a particle with shape `s`, velocity gradient `l`, ideal metric
+    /// `ideal` ([`Self::vote`]; `None`: no vote, the evolution alone) and density ratio
+    /// `ρ_i/ρ₀` (read by [`AsphScale::Density`] only) over a step `dt` (see the module doc).
+    /// A step that would make the metric singular (`det F ≤ 0`: the flow folds the kernel
+    /// within one step) keeps the shape.
     pub fn update<const D: usize>(
         &self,
         s: &SmoothingTensor<D>,
         l: &Tensor<D>,
         ideal: Option<&Tensor<D>>,
+        density_ratio: f64,
         dt: f64,
     ) -> SmoothingTensor<D> {
         let Some(evolved) = deformed_metric(s.metric(), l, dt) else {
@@ -235,7 +276,13 @@ impl AsphRun {
             Some(ideal) if w > 0.0 => unit_determinant(&evolved) * (1.0 - w) + ideal * w,
             _ => unit_determinant(&evolved),
         };
-        SmoothingTensor::from_metric(&m, self.a_max).unwrap_or(*s)
+        match self.scale {
+            AsphScale::Unit => SmoothingTensor::from_metric(&m, self.a_max),
+            AsphScale::Density => {
+                SmoothingTensor::from_metric_with_det(&m, self.a_max, density_ratio)
+            }
+        }
+        .unwrap_or(*s)
     }
 }
 
@@ -340,13 +387,14 @@ mod tests {
         let run = AsphRun {
             a_max: 10.0,
             relaxation: 0.0,
+            scale: AsphScale::Unit,
         };
         let t_end = 0.6;
         let error = |steps: usize| {
             let dt = t_end / steps as f64;
             let mut s = SmoothingTensor::<2>::isotropic();
             for _ in 0..steps {
-                s = run.update(&s, &l, None, dt);
+                s = run.update(&s, &l, None, 1.0, dt);
             }
             // Exact: the ellipse stretches by e^{εt} along x, so a = e^{εt}.
             (s.a() - (eps * t_end).exp()).abs()
@@ -363,6 +411,7 @@ mod tests {
         let run = AsphRun {
             a_max: 10.0,
             relaxation: 0.0,
+            scale: AsphScale::Unit,
         };
         let m = Tensor::<2>::from_diagonal(&Vector::<2>::new(1.0 / 4.0, 4.0));
         let mut s = SmoothingTensor::<2>::from_metric(&m, 10.0).unwrap();
@@ -370,7 +419,7 @@ mod tests {
         let l = Tensor::<2>::new(0.0, -omega, omega, 0.0);
         let steps = 2000;
         for _ in 0..steps {
-            s = run.update(&s, &l, None, 0.5 / steps as f64);
+            s = run.update(&s, &l, None, 1.0, 0.5 / steps as f64);
         }
         // After θ = 0.5 rad the long axis (2 h) points along (cos θ, sin θ).
         let u = Vector::<2>::new(0.5f64.cos(), 0.5f64.sin());
@@ -380,6 +429,18 @@ mod tests {
             s.q2(&(u * 2.0))
         );
         assert!((s.a() - 2.0).abs() < 2e-3);
+    }
+
+    /// The density scale needs a gradient-based viscosity.
+    #[test]
+    fn the_density_scale_refuses_the_laplacian_kernel_viscosity() {
+        let mut t = AsphTerms::from_sph(SphTerms::default(), 1.8, 0.2, PairRule::Average);
+        t.scale = AsphScale::Density;
+        t.viscosity = Viscosity::Muller2003 { nu: 1e-3 };
+        let err = AsphRun::new(&t).unwrap_err();
+        assert!(err.contains("scale") && err.contains("muller2003"), "{err}");
+        t.viscosity = Viscosity::Morris1997 { nu: 1e-3, eta: 0.1 };
+        assert_eq!(AsphRun::new(&t).unwrap().scale, AsphScale::Density);
     }
 
     /// The vote's oracle: lattices stretched by `s` along an oblique axis, the neighbour
@@ -393,6 +454,7 @@ mod tests {
         let run = AsphRun {
             a_max: 1.8,
             relaxation: 1.0,
+            scale: AsphScale::Unit,
         };
         let dx = 0.1;
         for s in [1.1, 1.3, 1.6] {

@@ -15,7 +15,7 @@
 //! | `density_diffusion` | [`DensityDiffusion`]: Molteni & Colagrossi 2009, Antuono et al. 2010, Fourtakas et al. 2019 (continuity density only) | off |
 //! | `shifting` | [`Shifting`]: Lind et al. 2012, Sun et al. 2017, with the Marrone et al. 2010 surface detector | off |
 //! | eSPH only | `gain`, `a_max`, `pair_rule`, `viscosity_mode`, `stretch_velocity` (momentum, transport, relative) | 1, 1.8, average, metric, momentum |
-//! | ASPH only | `a_max`, `relaxation`, `pair_rule`, `viscosity_mode` ([`AsphTerms`]) | 1.8, 0.2, average, metric |
+//! | ASPH only | `a_max`, `relaxation`, `scale` ([`AsphScale`]: unit, density), `pair_rule`, `viscosity_mode` ([`AsphTerms`]) | 1.8, 0.2, unit, average, metric |
 //!
 //! ```toml
 //! method = "esph"
@@ -64,7 +64,7 @@ pub mod tensile;
 pub mod transport_velocity;
 pub mod viscosity;
 
-pub use asph::AsphTerms;
+pub use asph::{AsphScale, AsphTerms};
 pub use boundary::WallCondition;
 pub use density_diffusion::{DensityDiffusion, DiffusionKind};
 pub use edac::Edac;

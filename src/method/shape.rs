@@ -22,14 +22,15 @@ pub trait SolverShape<const D: usize>:
     const EVOLVES: bool = false;
 
     /// The next shape under ASPH's update ([`AsphRun::update`]) with velocity gradient `l`,
-    /// ideal metric `ideal` (none: no vote) and step `dt`; shapes that do not evolve keep
-    /// themselves.
+    /// ideal metric `ideal` (none: no vote), density ratio `ρ/ρ₀` and step `dt`; shapes that
+    /// do not evolve keep themselves.
     #[inline]
     fn evolved(
         &self,
         _run: &AsphRun,
         _l: &Tensor<D>,
         _ideal: Option<&Tensor<D>>,
+        _density_ratio: f64,
         _dt: f64,
     ) -> Self {
         *self
@@ -148,7 +149,14 @@ impl<const D: usize> SolverShape<D> for SmoothingTensor<D> {
     }
 
     #[inline]
-    fn evolved(&self, run: &AsphRun, l: &Tensor<D>, ideal: Option<&Tensor<D>>, dt: f64) -> Self {
-        run.update(self, l, ideal, dt)
+    fn evolved(
+        &self,
+        run: &AsphRun,
+        l: &Tensor<D>,
+        ideal: Option<&Tensor<D>>,
+        density_ratio: f64,
+        dt: f64,
+    ) -> Self {
+        run.update(self, l, ideal, density_ratio, dt)
     }
 }

@@ -1220,10 +1220,11 @@ impl<const D: usize, S: SolverShape<D>> Solver<D, S> {
         };
         let nf = self.particles.n_fluid();
         let (grad, ideal) = (&self.asph_grad, &self.asph_ideal);
+        let (rho, rho0) = (&self.particles.rho, self.eos.rho0);
         set_shapes(
             &mut self.shapes[..nf],
             &mut self.particles.a[..nf],
-            |i, s| s.evolved(&run, &grad[i], ideal[i].as_ref(), dt),
+            |i, s| s.evolved(&run, &grad[i], ideal[i].as_ref(), rho[i] / rho0, dt),
         );
         self.times.shapes += start.elapsed();
     }

@@ -7,8 +7,10 @@
 //!
 //! ```text
 //! H = (1/b) I + (1/a − 1/b) û ûᵀ,  det H = 1,   M = H²,   q² = rᵀ M r,
-//! W_i(r) = w(q),   ∇W_i(r) = (w′(q)/q) · M r.
+//! W_i(r) = w(q),   ∇W_i(r) = (w′(q)/q) · M r
 //! ```
+//!
+//! (a general shape with `det H ≠ 1`, ASPH's scale, multiplies both by `det H`).
 //!
 //! The focal distance `2h·sqrt(a² − b²)` equals the scaled travel `gain·|u|Δt`, capped at
 //! `a_max` ([`stretch`]). The derivation is in `shared/design/esph-method.md`.
@@ -46,8 +48,14 @@ pub trait KernelShape<const D: usize>: Copy + Send + Sync {
     fn q2(&self, r: &Vector<D>) -> f64;
     /// `M r`.
     fn metric_times(&self, r: &Vector<D>) -> Vector<D>;
-    /// The transform `H` (symmetric, `det H = 1`).
+    /// The transform `H` (symmetric).
     fn h_matrix(&self) -> Tensor<D>;
+    /// `det H`, the factor that keeps `det H · w(|H r|)` normalised: 1 for SPH's and eSPH's
+    /// shapes (`a·b^(D−1) = 1`), ASPH's scale otherwise.
+    #[inline]
+    fn det(&self) -> f64 {
+        1.0
+    }
 }
 
 /// The isotropic shape of standard SPH: `H = I`. Zero-sized, so generic solver code with
@@ -77,17 +85,17 @@ impl<const D: usize> KernelShape<D> for Isotropic {
     }
 }
 
-/// `W_i(r) = w(q)`, `q = sqrt(rᵀ M r)`.
+/// `W_i(r) = det H · w(q)`, `q = sqrt(rᵀ M r)`.
 #[inline]
 pub fn shaped_value<const D: usize, K: Kernel<D>, S: KernelShape<D>>(
     kernel: &K,
     shape: &S,
     r: &Vector<D>,
 ) -> f64 {
-    kernel.value(shape.q2(r).sqrt())
+    shape.det() * kernel.value(shape.q2(r).sqrt())
 }
 
-/// `∇W_i(r) = (w′(q)/q) · M r`.
+/// `∇W_i(r) = det H · (w′(q)/q) · M r`.
 #[inline]
 pub fn shaped_gradient<const D: usize, K: Kernel<D>, S: KernelShape<D>>(
     kernel: &K,
@@ -95,7 +103,7 @@ pub fn shaped_gradient<const D: usize, K: Kernel<D>, S: KernelShape<D>>(
     r: &Vector<D>,
 ) -> Vector<D> {
     let q = shape.q2(r).sqrt();
-    shape.metric_times(r) * kernel.derivative_over_r(q)
+    shape.metric_times(r) * (shape.det() * kernel.derivative_over_r(q))
 }
 
 /// Value and gradient together, sharing `q`.
@@ -107,7 +115,7 @@ pub fn shaped_value_gradient<const D: usize, K: Kernel<D>, S: KernelShape<D>>(
 ) -> (f64, Vector<D>) {
     let q = shape.q2(r).sqrt();
     (
-        kernel.value(q),
-        shape.metric_times(r) * kernel.derivative_over_r(q),
+        shape.det() * kernel.value(q),
+        shape.metric_times(r) * (shape.det() * kernel.derivative_over_r(q)),
     )
 }

@@ -16,6 +16,8 @@
 //! viscosity Laplacian and continuity from one geometry, which cut the eSPH force pass by
 //! 39 % against evaluating each kernel from the shapes (literal-gain cylinder, D/Δx = 10).
 //!
+//! Each `W_i = det H_i · w(|H_i r|)` (`det H_i = 1` except for ASPH's scale).
+//!
 //! | rule | `w_ij` | `g_i`, `g_j` | momentum |
 //! | --- | --- | --- | --- |
 //! | `own` | `W_i(r)` | both `∇W_i(r)` | broken (control) |
@@ -89,16 +91,20 @@ impl PairRule {
         r: &Vector<D>,
     ) -> PairGeometry<D> {
         match self {
-            PairRule::Own => {
-                PairGeometry::one_metric(self, shape_i.q2(r).sqrt(), shape_i.metric_times(r), 1.0)
-            }
+            PairRule::Own => PairGeometry::one_metric(
+                self,
+                shape_i.q2(r).sqrt(),
+                shape_i.metric_times(r),
+                shape_i.det(),
+            ),
             PairRule::Average | PairRule::PerTerm => PairGeometry {
                 rule: self,
                 q_i: shape_i.q2(r).sqrt(),
                 q_j: shape_j.q2(r).sqrt(),
                 m_i: shape_i.metric_times(r),
                 m_j: shape_j.metric_times(r),
-                det: 1.0,
+                det_i: shape_i.det(),
+                det_j: shape_j.det(),
             },
             PairRule::PairTensor => {
                 let h = (shape_i.h_matrix() + shape_j.h_matrix()) * 0.5;
@@ -119,37 +125,29 @@ impl PairRule {
     ) -> PairKernel<D> {
         debug_assert!(g.serves(self), "{:?} geometry used for {self:?}", g.rule);
         match self {
-            PairRule::Own => {
-                let grad = g.m_i * kernel.derivative_over_r(g.q_i);
+            PairRule::Own | PairRule::PairTensor => {
+                let grad = g.m_i * (g.det_i * kernel.derivative_over_r(g.q_i));
                 PairKernel {
-                    w: kernel.value(g.q_i),
+                    w: g.det_i * kernel.value(g.q_i),
                     grad_i: grad,
                     grad_j: grad,
                 }
             }
             PairRule::Average => {
-                let gi = g.m_i * kernel.derivative_over_r(g.q_i);
-                let gj = g.m_j * kernel.derivative_over_r(g.q_j);
+                let gi = g.m_i * (g.det_i * kernel.derivative_over_r(g.q_i));
+                let gj = g.m_j * (g.det_j * kernel.derivative_over_r(g.q_j));
                 let grad = (gi + gj) * 0.5;
                 PairKernel {
-                    w: 0.5 * (kernel.value(g.q_i) + kernel.value(g.q_j)),
+                    w: 0.5 * (g.det_i * kernel.value(g.q_i) + g.det_j * kernel.value(g.q_j)),
                     grad_i: grad,
                     grad_j: grad,
                 }
             }
             PairRule::PerTerm => PairKernel {
-                w: kernel.value(g.q_i),
-                grad_i: g.m_i * kernel.derivative_over_r(g.q_i),
-                grad_j: g.m_j * kernel.derivative_over_r(g.q_j),
+                w: g.det_i * kernel.value(g.q_i),
+                grad_i: g.m_i * (g.det_i * kernel.derivative_over_r(g.q_i)),
+                grad_j: g.m_j * (g.det_j * kernel.derivative_over_r(g.q_j)),
             },
-            PairRule::PairTensor => {
-                let grad = g.m_i * (g.det * kernel.derivative_over_r(g.q_i));
-                PairKernel {
-                    w: g.det * kernel.value(g.q_i),
-                    grad_i: grad,
-                    grad_j: grad,
-                }
-            }
         }
     }
 
@@ -159,9 +157,12 @@ impl PairRule {
     pub fn value<const D: usize, K: Kernel<D>>(self, kernel: &K, g: &PairGeometry<D>) -> f64 {
         debug_assert!(g.serves(self), "{:?} geometry used for {self:?}", g.rule);
         match self {
-            PairRule::Own | PairRule::PerTerm => kernel.value(g.q_i),
-            PairRule::Average => 0.5 * (kernel.value(g.q_i) + kernel.value(g.q_j)),
-            PairRule::PairTensor => g.det * kernel.value(g.q_i),
+            PairRule::Own | PairRule::PerTerm | PairRule::PairTensor => {
+                g.det_i * kernel.value(g.q_i)
+            }
+            PairRule::Average => {
+                0.5 * (g.det_i * kernel.value(g.q_i) + g.det_j * kernel.value(g.q_j))
+            }
         }
     }
 }
@@ -169,8 +170,8 @@ impl PairRule {
 /// What the kernels of one pair need of its two shapes, computed once per pair and shared by
 /// every kernel the pair evaluates (pressure gradient, viscosity Laplacian, continuity,
 /// tensile control, transport velocity): the transformed distances `q_i = |H_i r|`,
-/// `q_j = |H_j r|` and the vectors `M_i r`, `M_j r` (`pair_tensor`: `q = |H̄ r|`, `H̄² r` and
-/// `det H̄`). The distances are in length units, so kernels of different supports share them.
+/// `q_j = |H_j r|`, the vectors `M_i r`, `M_j r` and the factors `det H_i`, `det H_j`
+/// (`pair_tensor`: `q = |H̄ r|`, `H̄² r` and `det H̄`). The distances are in length units, so kernels of different supports share them.
 ///
 /// A geometry made by `per_term` also serves `average` (both need both shapes' distances);
 /// every other rule's serves only itself.
@@ -181,7 +182,8 @@ pub struct PairGeometry<const D: usize> {
     q_j: f64,
     m_i: Vector<D>,
     m_j: Vector<D>,
-    det: f64,
+    det_i: f64,
+    det_j: f64,
 }
 
 impl<const D: usize> PairGeometry<D> {
@@ -201,7 +203,8 @@ impl<const D: usize> PairGeometry<D> {
             q_j: q,
             m_i: m,
             m_j: m,
-            det,
+            det_i: det,
+            det_j: det,
         }
     }
 

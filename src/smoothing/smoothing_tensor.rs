@@ -1,22 +1,24 @@
 //! The general ellipsoidal kernel shape of ASPH: a symmetric positive-definite transform `G`
-//! with `det G = 1`, whose axes and semi-axis ratios are free (eSPH's [`Ellipsoid`] is the
-//! special case of one long axis and `D − 1` equal short ones).
+//! whose axes and semi-axis ratios are free (eSPH's [`Ellipsoid`] is the special case of one
+//! long axis and `D − 1` equal short ones, `det = 1`).
 //!
 //! The kernel is the spherical one seen through `z = G r` (Shapiro et al. 1996; Owen,
 //! Villumsen, Shapiro & Martel 1998, who write `η = G r` with `G` the inverse of the
-//! smoothing tensor):
+//! smoothing tensor), with the Jacobian that keeps it normalised:
 //!
 //! ```text
-//! M = G²,   q² = rᵀ M r,   W_i(r) = w(q),   ∇W_i(r) = (w′(q)/q) · M r,
+//! M = G²,   q² = rᵀ M r,   W_i(r) = det G · w(q),   ∇W_i(r) = det G · (w′(q)/q) · M r.
 //! ```
 //!
-//! normalised because `det G = 1`. With `G = V diag(λ_k) Vᵀ` the kernel's semi-axes are
-//! `h/λ_k`: `a = 1/λ_min` (the long one) and `b = 1/λ_max` (the short one).
+//! With `G = V diag(λ_k) Vᵀ` the kernel's semi-axes are `h/λ_k`: `a = 1/λ_min` (the long one)
+//! and `b = 1/λ_max` (the short one). `det G = 1` (the default: SPH's kernel volume) unless the
+//! method's scale follows the particle volume ([`crate::method::AsphScale`]).
 //!
 //! Entry points: [`SmoothingTensor::from_metric`] (normalises `det` to 1 and applies the cap on
-//! the semi-axes), [`SmoothingTensor::metric`]. The exact identity (`G = I`, produced whenever
-//! every normalised and capped eigenvalue is exactly 1, for instance under `a_max = 1`) takes
-//! the isotropic formulas, so it is bit-identical to [`Isotropic`](super::Isotropic).
+//! the semi-axes), [`SmoothingTensor::from_metric_with_det`] (any `det`),
+//! [`SmoothingTensor::metric`]. The exact identity (`G = I`, produced whenever every
+//! normalised and capped eigenvalue is exactly 1, for instance under `a_max = 1`) takes the
+//! isotropic formulas, so it is bit-identical to [`Isotropic`](super::Isotropic).
 //!
 //! [`Ellipsoid`]: super::Ellipsoid
 
@@ -27,8 +29,10 @@ use crate::math::{Tensor, Vector, symmetric_eigen};
 /// An ASPH kernel shape (see the module doc).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SmoothingTensor<const D: usize> {
-    /// `G` (symmetric, `det G = 1`).
+    /// `G` (symmetric positive-definite).
     g: Tensor<D>,
+    /// `det G`, the kernel's normalisation factor.
+    det: f64,
     /// `M = G²`.
     m: Tensor<D>,
     /// Long semi-axis factor `1/λ_min(G)`.
@@ -51,6 +55,7 @@ impl<const D: usize> SmoothingTensor<D> {
         Self {
             g: Tensor::<D>::identity(),
             m: Tensor::<D>::identity(),
+            det: 1.0,
             a: 1.0,
             b: 1.0,
             round: true,
@@ -68,16 +73,31 @@ impl<const D: usize> SmoothingTensor<D> {
         if D == 2 {
             return Self::from_metric_2d(m, a_max);
         }
+        Self::from_metric_with_det(m, a_max, 1.0)
+    }
+
+    /// [`Self::from_metric`] with `det G = det` instead of 1 (the kernel's volume `1/det`
+    /// times SPH's), as far as the cap allows: the semi-axes are clamped into
+    /// `[b(a_max), a_max]` and renormalised until both hold, the cap winning where they
+    /// conflict (the bounds decide the neighbour search's reach and the time step).
+    ///
+    /// Returns `None` if `m` is not symmetric positive-definite and finite, or `det` is not
+    /// positive and finite.
+    pub fn from_metric_with_det(m: &Tensor<D>, a_max: f64, det: f64) -> Option<Self> {
         let (mu, v) = symmetric_eigen(m);
-        if !mu.iter().all(|&x| x.is_finite() && x > 0.0) || a_max.is_nan() || a_max < 1.0 {
+        if !mu.iter().all(|&x| x.is_finite() && x > 0.0)
+            || a_max.is_nan()
+            || a_max < 1.0
+            || !(det > 0.0 && det.is_finite())
+        {
             return None;
         }
         // λ_k(G) = sqrt(μ_k), bounded to [1/a_max, 1/b(a_max)].
         let (lo, hi) = (1.0 / a_max, 1.0 / short_axis::<D>(a_max));
         let mut lambda = mu.map(f64::sqrt);
         for _ in 0..64 {
-            let det: f64 = lambda.iter().product();
-            let scale = det.powf(-1.0 / D as f64);
+            let current: f64 = lambda.iter().product();
+            let scale = (current / det).powf(-1.0 / D as f64);
             let next = lambda.map(|l| (l * scale).clamp(lo, hi));
             let done = next == lambda;
             lambda = next;
@@ -94,6 +114,12 @@ impl<const D: usize> SmoothingTensor<D> {
         Some(Self {
             g: (g + g.transpose()) * 0.5,
             m: (m + m.transpose()) * 0.5,
+            // `det = 1` always fits the cap (`lo · hi^(D−1) = 1`): kept exact.
+            det: if det == 1.0 {
+                1.0
+            } else {
+                lambda.iter().product()
+            },
             a: 1.0 / l_min,
             b: 1.0 / l_max,
             round: false,
@@ -129,6 +155,7 @@ impl<const D: usize> SmoothingTensor<D> {
         Some(Self {
             g: tensor(t, 1.0 / t),
             m: tensor(t * t, 1.0 / (t * t)),
+            det: 1.0,
             a: t,
             b: 1.0 / t,
             round: false,
@@ -164,6 +191,10 @@ impl<const D: usize> KernelShape<D> for SmoothingTensor<D> {
     }
     fn h_matrix(&self) -> Tensor<D> {
         self.g
+    }
+    #[inline]
+    fn det(&self) -> f64 {
+        self.det
     }
 }
 
@@ -207,6 +238,33 @@ mod tests {
             assert!((closed.metric() - g * g).norm() < 1e-12);
             assert!((closed.a() - t).abs() < 1e-12 && (closed.b() - 1.0 / t).abs() < 1e-12);
         }
+    }
+
+    /// Any determinant: the axes are kept and the volume scales; at `det = 1` the general
+    /// path agrees with the 2D closed form; where the cap and the determinant conflict, the
+    /// cap wins.
+    #[test]
+    fn a_metric_takes_any_determinant_within_the_cap() {
+        let r = rotation(0.4);
+        let m = r * Tensor::<2>::from_diagonal(&Vector::<2>::new(0.5, 2.0)) * r.transpose();
+        let unit = SmoothingTensor::<2>::from_metric(&m, 1.8).unwrap();
+        let general = SmoothingTensor::<2>::from_metric_with_det(&m, 1.8, 1.0).unwrap();
+        assert!((general.h_matrix() - unit.h_matrix()).norm() < 1e-12);
+        assert_eq!(general.det(), 1.0);
+        let big = SmoothingTensor::<2>::from_metric_with_det(&m, 1.8, 1.2).unwrap();
+        assert!(
+            (big.det() - 1.2).abs() < 1e-12 && (determinant(&big.h_matrix()) - 1.2).abs() < 1e-12
+        );
+        assert!((big.h_matrix() - unit.h_matrix() * 1.2f64.sqrt()).norm() < 1e-12);
+        assert!((big.a() - unit.a() / 1.2f64.sqrt()).abs() < 1e-12);
+        // det 4 needs λ = 2 > 1/b(1.2) = 1.2: both axes sit at the short cap.
+        let capped = SmoothingTensor::<2>::from_metric_with_det(&m, 1.2, 4.0).unwrap();
+        assert!((capped.a() - 1.0 / 1.2).abs() < 1e-12 && (capped.b() - 1.0 / 1.2).abs() < 1e-12);
+        assert!((capped.det() - 1.44).abs() < 1e-12);
+        assert_eq!(
+            SmoothingTensor::<2>::from_metric_with_det(&m, 1.8, 0.0),
+            None
+        );
     }
 
     #[test]

@@ -387,8 +387,8 @@ fn a_ten_percent_viscosity_change_leaves_the_dam_break_ensemble() {
     let spec = d.join("studies/dam-break.toml");
     edit(
         &spec,
-        "sweep.modern = { method = [\"delta_plus_sph\", \"esph_delta_plus\"], resolution = [40.0] }\nsweep.best_coarse = { replica = [1, 2, 3, 4, 5] }\nsweep.best_fine = { resolution = [30.0], replica = [1, 2, 3, 4, 5] }\nskip = [\"asph\", \"asph_cap\", \"asph_plus_cap\", \"terms\", \"viability_sph\", \"viability_esph\", \"viability_esph_sph_step\"]",
-        "sweep.convergence = { method = [\"sph\"] }\nskip = [\"asph\", \"asph_cap\", \"asph_plus_cap\", \"terms\", \"modern\", \"best_coarse\", \"best_fine\", \"viability_sph\", \"viability_esph\", \"viability_esph_sph_step\"]",
+        "sweep.modern = { method = [\"delta_plus_sph\", \"esph_delta_plus\"], resolution = [40.0] }\nsweep.best_coarse = { replica = [1, 2, 3, 4, 5] }\nsweep.best_fine = { resolution = [30.0], replica = [1, 2, 3, 4, 5] }\nskip = [\"asph\", \"asph_cap\", \"asph_plus_cap\", \"terms\", \"viability_sph\", \"viability_esph\", \"viability_esph_sph_step\", \"asph_scale\"]",
+        "sweep.convergence = { method = [\"sph\"] }\nskip = [\"asph\", \"asph_cap\", \"asph_plus_cap\", \"terms\", \"modern\", \"best_coarse\", \"best_fine\", \"viability_sph\", \"viability_esph\", \"viability_esph_sph_step\", \"asph_scale\"]",
     );
     let t = std::fs::read_to_string(&spec).unwrap();
     let (checks, gate) = (

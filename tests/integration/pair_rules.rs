@@ -4,9 +4,11 @@
 //! between ellipsoidal kernels are non-central under every rule.
 
 use esph::kernel::{Kernel, KernelKind};
-use esph::math::Vector;
+use esph::math::{Tensor, Vector};
 use esph::rng::SplitMix64;
-use esph::smoothing::{Ellipsoid, PairRule};
+use esph::smoothing::{
+    Ellipsoid, KernelShape, PairRule, SmoothingTensor, shaped_gradient, shaped_value,
+};
 
 struct Cloud<const D: usize> {
     x: Vec<Vector<D>>,
@@ -200,4 +202,32 @@ fn one_pair_geometry_serves_every_kernel_of_the_pair() {
     assert!(inside > 1000, "too few pairs inside a support ({inside})");
     let g = PairRule::Average.geometry(&c.shape[0], &c.shape[1], &(c.x[0] - c.x[1]));
     assert!(!g.serves(PairRule::PairTensor) && !g.serves(PairRule::PerTerm));
+}
+
+/// A scaled smoothing tensor (ASPH's `det G ≠ 1`): with both particles alike every rule is
+/// the shape's own normalised kernel `det G · w(|G r|)`, and `average` of two different
+/// scales is the mean of the two normalised kernels.
+#[test]
+fn rules_carry_the_normalisation_of_a_scaled_smoothing_tensor() {
+    let k = KernelKind::WendlandC2.build::<2>(1.0).unwrap();
+    let m = Tensor::<2>::new(1.4, 0.3, 0.3, 0.8);
+    let (si, sj) = (
+        SmoothingTensor::<2>::from_metric_with_det(&m, 1.8, 1.3).unwrap(),
+        SmoothingTensor::<2>::from_metric_with_det(&m, 1.8, 0.8).unwrap(),
+    );
+    let r = Vector::<2>::new(0.3, -0.2);
+    let (w_i, g_i) = (shaped_value(&k, &si, &r), shaped_gradient(&k, &si, &r));
+    assert!((w_i / (1.3 * k.value(si.q2(&r).sqrt())) - 1.0).abs() < 1e-12);
+    for rule in PairRule::ALL {
+        let pk = rule.evaluate(&k, &si, &si, &r);
+        assert!((pk.w - w_i).abs() < 1e-12 * w_i, "{}", rule.name());
+        assert!(
+            (pk.grad_i - g_i).norm() < 1e-12 * g_i.norm(),
+            "{}",
+            rule.name()
+        );
+    }
+    let avg = PairRule::Average.evaluate(&k, &si, &sj, &r);
+    let w_j = shaped_value(&k, &sj, &r);
+    assert!((avg.w - 0.5 * (w_i + w_j)).abs() < 1e-12 * w_i);
 }

@@ -63,14 +63,16 @@ fn esph_verdict_writes_small_files_that_the_summary_checks() {
         &p.join("studies/colliding-columns.toml"),
         "[profiles.full]\nestimated_runtime_s = 900.0\n",
         "[profiles.full]\nestimated_runtime_s = 900.0\n\
-         sweep.best_coarse = { resolution = [10.0] }\n\
-         sweep.best_fine = { resolution = [10.0] }\n",
+         sweep.best_coarse = { method = [\"delta_sph\", \"delta_plus_sph\", \"esph_map_k4\", \"esph_map_shifting_k4\"], resolution = [10.0] }\n\
+         sweep.best_fine = { method = [\"delta_sph\", \"delta_plus_sph\", \"esph_map_k4\", \"esph_map_shifting_k4\"], resolution = [10.0] }\n",
     );
     let p = p.as_path();
     let o = esph(p, &["verdict", "--jobs", "1"]);
     assert_eq!(o.status.code(), Some(0), "{}", text(&o));
     let out = String::from_utf8_lossy(&o.stdout).into_owned();
-    // Six candidates × 8 seeds × 2 groups where the rules list ASPH too, four elsewhere.
+    // Six candidates × 8 seeds × 2 groups where the rules list ASPH too; the colliding
+    // columns' groups are cut to their four SPH and eSPH candidates here (its ASPH rows then
+    // read "no candidate"), which keeps this test's cost.
     assert!(out.contains("taylor-green: 96 cases (0 cached)"), "{out}");
     assert!(out.contains("dam-break: 96 cases (0 cached)"), "{out}");
     assert!(
