@@ -72,7 +72,8 @@ fn esph_verdict_writes_small_files_that_the_summary_checks() {
     let out = String::from_utf8_lossy(&o.stdout).into_owned();
     // Six candidates × 8 seeds × 2 groups where the rules list ASPH too; the colliding
     // columns' groups are cut to their four SPH and eSPH candidates here (its ASPH rows then
-    // read "no candidate"), which keeps this test's cost.
+    // read "no candidate"), which keeps this test's cost: the candidates' cases are what it
+    // counts, not what they show.
     assert!(out.contains("taylor-green: 96 cases (0 cached)"), "{out}");
     assert!(out.contains("dam-break: 96 cases (0 cached)"), "{out}");
     assert!(
