@@ -1211,8 +1211,9 @@ impl<const D: usize, S: SolverShape<D>> Solver<D, S> {
             });
     }
 
-    /// ASPH (a no-op otherwise): every fluid particle's next shape from the last evaluation's `L_i` and vote over
-    /// the step `dt` ([`AsphRun::update`]), and its `a` for the diagnostics.
+    /// ASPH (a no-op otherwise): every fluid particle's next shape from the last evaluation's
+    /// `L_i` and vote and its density ratio `ρ_i/ρ₀` over the step `dt` ([`AsphRun::update`]),
+    /// and its `a` for the diagnostics.
     fn evolve_shapes(&mut self, dt: f64) {
         let start = Instant::now();
         let Some(run) = self.asph else {

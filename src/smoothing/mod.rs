@@ -113,9 +113,9 @@ pub fn shaped_value_gradient<const D: usize, K: Kernel<D>, S: KernelShape<D>>(
     shape: &S,
     r: &Vector<D>,
 ) -> (f64, Vector<D>) {
-    let q = shape.q2(r).sqrt();
+    let (q, det) = (shape.q2(r).sqrt(), shape.det());
     (
-        shape.det() * kernel.value(q),
-        shape.metric_times(r) * (shape.det() * kernel.derivative_over_r(q)),
+        det * kernel.value(q),
+        shape.metric_times(r) * (det * kernel.derivative_over_r(q)),
     )
 }

@@ -171,7 +171,8 @@ impl PairRule {
 /// every kernel the pair evaluates (pressure gradient, viscosity Laplacian, continuity,
 /// tensile control, transport velocity): the transformed distances `q_i = |H_i r|`,
 /// `q_j = |H_j r|`, the vectors `M_i r`, `M_j r` and the factors `det H_i`, `det H_j`
-/// (`pair_tensor`: `q = |H̄ r|`, `H̄² r` and `det H̄`). The distances are in length units, so kernels of different supports share them.
+/// (`pair_tensor`: `q = |H̄ r|`, `H̄² r` and `det H̄`). The distances are in length units, so
+/// kernels of different supports share them.
 ///
 /// A geometry made by `per_term` also serves `average` (both need both shapes' distances);
 /// every other rule's serves only itself.

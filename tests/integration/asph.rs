@@ -106,16 +106,24 @@ fn any_smoothing_tensor_is_normalised_in_world_coordinates() {
     }
 }
 
-#[test]
-fn a_perfect_lattice_at_rest_keeps_round_constant_kernels() {
-    let s = scene::periodic_box::<2>(&Vector::<2>::new(1.0, 1.0), DX, H, RHO0, 0.0, 1);
+/// A perfect periodic lattice of side `side` at rest keeps its kernels round for `steps`
+/// steps and stays at rest; in 3D through the general eigen-decomposition path of the shape
+/// and the vote in 3D.
+fn lattice_at_rest_keeps_round_kernels<const D: usize>(side: f64, steps: usize) {
+    let s = scene::periodic_box::<D>(&Vector::<D>::repeat(side), DX, H, RHO0, 0.0, 1);
     let mut sim = Simulation::new(asph(1.8, 0.2), s, RunConfig::default()).unwrap();
-    for _ in 0..40 {
+    for _ in 0..steps {
         let d = sim.step().unwrap();
-        assert!(d.a_max - 1.0 < 1e-9, "a_max = {}", d.a_max);
+        assert!(d.a_max - 1.0 < 1e-9, "{D}D: a_max = {}", d.a_max);
     }
     let p = sim.particles();
-    assert!(p.v[..p.n_fluid()].iter().all(|v| v.norm() < 1e-9));
+    assert!(p.v[..p.n_fluid()].iter().all(|v| v.norm() < 1e-9), "{D}D");
+}
+
+#[test]
+fn a_perfect_lattice_at_rest_keeps_round_constant_kernels() {
+    lattice_at_rest_keeps_round_kernels::<2>(1.0, 40);
+    lattice_at_rest_keeps_round_kernels::<3>(0.4, 10);
 }
 
 /// A periodic lattice stretched by `s` along x (area per particle Δx², so the SPH mass
@@ -211,20 +219,6 @@ fn one_step_of_a_linear_flow_deforms_interior_kernels_exactly() {
     linear_flow_deforms_interior_kernels_exactly(Tensor::<2>::new(0.4, 0.7, -0.1, -0.4), 0.5);
     let l3 = Tensor::<3>::new(0.4, 0.7, 0.0, -0.1, -0.1, 0.3, 0.2, -0.5, -0.3);
     linear_flow_deforms_interior_kernels_exactly(l3, 0.4);
-}
-
-/// A perfect 3D periodic lattice at rest keeps its kernels round and stays at rest (the
-/// general eigen-decomposition path of the shape, and the vote in 3D).
-#[test]
-fn a_perfect_3d_lattice_at_rest_keeps_round_kernels() {
-    let s = scene::periodic_box::<3>(&Vector::<3>::new(0.4, 0.4, 0.4), DX, H, RHO0, 0.0, 1);
-    let mut sim = Simulation::new(asph(1.8, 0.2), s, RunConfig::default()).unwrap();
-    for _ in 0..10 {
-        let d = sim.step().unwrap();
-        assert!(d.a_max - 1.0 < 1e-9, "a_max = {}", d.a_max);
-    }
-    let p = sim.particles();
-    assert!(p.v[..p.n_fluid()].iter().all(|v| v.norm() < 1e-9));
 }
 
 /// `scale = "density"`: a periodic lattice at rest whose continuity density starts at
