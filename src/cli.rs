@@ -116,6 +116,9 @@ pub enum Command {
         /// Runs per (method, threads); the fastest is reported.
         #[arg(long, default_value_t = 1)]
         repeat: usize,
+        /// Methods to run, comma separated (the fixed scene only).
+        #[arg(long, value_delimiter = ',', default_value = "sph,esph,asph")]
+        methods: Vec<crate::bench::BenchMethod>,
         /// Instead of the fixed scene, the size-scaling table: the dam break at these fluid
         /// particle counts (comma separated, e.g. `2000,50000,500000`; `Δx = sqrt(2/N)`,
         /// `Δt` at a fixed CFL number), `--work` particle-steps per run.
@@ -1245,6 +1248,7 @@ pub fn main_with(cli: Cli) -> ExitCode {
         a_max,
         dx,
         repeat,
+        methods,
         sizes,
         work,
         snapshots,
@@ -1259,6 +1263,7 @@ pub fn main_with(cli: Cli) -> ExitCode {
                 gain,
                 a_max,
                 repeat,
+                methods,
             },
             sizes,
             work,

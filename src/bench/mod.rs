@@ -50,6 +50,37 @@ pub struct BenchConfig {
     /// Runs per (method, threads); the fastest is reported (on a shared machine the others
     /// mostly measure the neighbours' load). Default 1.
     pub repeat: usize,
+    /// Which methods run (all three by default).
+    pub methods: Vec<BenchMethod>,
+}
+
+/// One of the bench's three methods.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum BenchMethod {
+    /// [`bench_method`] without a stretch.
+    Sph,
+    /// [`bench_method`] with the configured gain and cap.
+    Esph,
+    /// [`bench_asph`] at the configured cap.
+    Asph,
+}
+
+impl BenchMethod {
+    /// All three, in the table's order.
+    pub const ALL: [BenchMethod; 3] = [BenchMethod::Sph, BenchMethod::Esph, BenchMethod::Asph];
+
+    /// The method spec under `config`.
+    pub fn method(self, config: &BenchConfig) -> Method {
+        let stretch = Stretch {
+            gain: config.gain,
+            a_max: config.a_max,
+        };
+        match self {
+            BenchMethod::Sph => bench_method(None),
+            BenchMethod::Esph => bench_method(Some(stretch)),
+            BenchMethod::Asph => bench_asph(config.a_max),
+        }
+    }
 }
 
 impl Default for BenchConfig {
@@ -61,6 +92,7 @@ impl Default for BenchConfig {
             gain: 100.0,
             a_max: 1.8,
             repeat: 1,
+            methods: BenchMethod::ALL.to_vec(),
         }
     }
 }
@@ -285,18 +317,14 @@ pub fn write_dam_break_snapshots(
     Ok(written)
 }
 
-/// Runs SPH, eSPH and ASPH at every thread count (the fastest of `repeat` runs each).
+/// Runs the configured methods (SPH, eSPH and ASPH by default) at every thread count (the
+/// fastest of `repeat` runs each), in the table's order SPH, eSPH, ASPH.
 pub fn run_dam_break_bench(config: &BenchConfig) -> BenchTable {
-    let stretch = Stretch {
-        gain: config.gain,
-        a_max: config.a_max,
-    };
     let mut rows = Vec::new();
-    for method in [
-        bench_method(None),
-        bench_method(Some(stretch)),
-        bench_asph(config.a_max),
-    ] {
+    let chosen = BenchMethod::ALL
+        .into_iter()
+        .filter(|m| config.methods.contains(m));
+    for method in chosen.map(|m| m.method(config)) {
         for &threads in &config.threads {
             let best = (0..config.repeat.max(1))
                 .map(|_| run_case(method, threads, config))

@@ -20,7 +20,7 @@
 //! Entry points: [`ScalingConfig`], [`run_scaling_bench`], [`ScalingTable`] (prints as
 //! markdown).
 
-use super::{BenchConfig, BenchRow, bench_method, run_case};
+use super::{BenchConfig, BenchRow, run_case};
 use crate::smoothing::Stretch;
 use std::fmt;
 
@@ -109,8 +109,9 @@ pub fn run_scaling_bench(config: &ScalingConfig) -> ScalingTable {
             gain: config.stretch.gain,
             a_max: config.stretch.a_max,
             repeat: config.repeat,
+            methods: vec![super::BenchMethod::Sph, super::BenchMethod::Esph],
         };
-        for method in [bench_method(None), bench_method(Some(config.stretch))] {
+        for method in bench.methods.iter().map(|m| m.method(&bench)) {
             for &threads in &config.threads {
                 let row = (0..config.repeat.max(1))
                     .map(|_| run_case(method, threads, &bench))

@@ -9,8 +9,8 @@
 //! the statistical gate of a chaotic flow does too: the dam break's SPH with a 10 % larger
 //! artificial viscosity leaves the ensemble's tolerance on every gated row.
 
-use crate::project::{copy_dir, edit, esph_ci, root, scratch_project, text};
-use std::path::{Path, PathBuf};
+use crate::project::{Scratch, copy_dir, edit, esph_ci, root, scratch_project, text};
+use std::path::Path;
 use std::process::Output;
 
 /// Runs the binary in `cwd`; `ci` sets or removes the `CI` variable.
@@ -20,9 +20,8 @@ fn esph(cwd: &Path, ci: bool, args: &[&str]) -> Output {
 
 /// A scratch project with the real study files and accepted baselines, and a fresh quick
 /// report of `gradient-accuracy` (the cheapest study) in `<scratch>/out`.
-fn scratch_with_report(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("esph-baseline-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
+fn scratch_with_report(name: &str) -> Scratch {
+    let d = Scratch::new(&format!("baseline-{name}"));
     copy_dir(&root().join("studies"), &d.join("studies"));
     copy_dir(&root().join("tests/baselines"), &d.join("tests/baselines"));
     let o = esph(

@@ -6,8 +6,8 @@
 //! metrics of one run; bad keys and shards are usage errors (exit status 2) found before
 //! anything runs; a damaged entry is recomputed; a case that timed out is not stored.
 
-use crate::project::{edit, esph_ci, read, scratch_project, text};
-use std::path::{Path, PathBuf};
+use crate::project::{Scratch, edit, esph_ci, read, scratch_project, text};
+use std::path::Path;
 use std::process::Output;
 
 fn esph(cwd: &Path, args: &[&str]) -> Output {
@@ -22,7 +22,7 @@ fn esph_ok(cwd: &Path, code: i32, args: &[&str]) -> String {
 }
 
 /// A scratch project: the real `studies/` and `reference/`.
-fn project(name: &str) -> PathBuf {
+fn project(name: &str) -> Scratch {
     scratch_project("cache", name)
 }
 

@@ -1,6 +1,7 @@
 //! The binary's contract: bad input exits 2 with the file and the key named; `--set` works and
 //! is type-checked; unknown studies are usage errors; `list` lists every study.
 
+use crate::project::Scratch;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
@@ -20,15 +21,12 @@ fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
 }
 
-fn scratch(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("esph-cli-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+fn scratch(name: &str) -> Scratch {
+    Scratch::new(&format!("cli-{name}"))
 }
 
 /// A scratch project whose `studies/gradient-accuracy.toml` is `text`.
-fn project_with(name: &str, text: &str) -> PathBuf {
+fn project_with(name: &str, text: &str) -> Scratch {
     let d = scratch(name);
     std::fs::create_dir_all(d.join("studies")).unwrap();
     for entry in std::fs::read_dir(root().join("studies")).unwrap() {

@@ -15,3 +15,20 @@ fn dam_break_bench() {
     println!("{table}");
     assert_eq!(table.rows.len(), 6);
 }
+
+/// `--methods` selects the rows: each chosen method runs at each thread count, in the
+/// table's order (SPH, eSPH, ASPH) whatever order they were asked in, and no other runs.
+#[test]
+fn the_bench_runs_only_the_chosen_methods() {
+    use esph::bench::BenchMethod;
+    let config = BenchConfig {
+        steps: 3,
+        threads: vec![1],
+        methods: vec![BenchMethod::Asph, BenchMethod::Sph],
+        ..BenchConfig::default()
+    };
+    let table = run_dam_break_bench(&config);
+    let names: Vec<&str> = table.rows.iter().map(|r| r.method).collect();
+    assert_eq!(names, ["sph", "asph"]);
+    assert!(table.rows.iter().all(|r| r.steps == 3 && r.threads == 1));
+}

@@ -9,7 +9,7 @@
 //! left in `target/tmp/index-screenshot-<width>.png`.
 
 use crate::browser;
-use crate::project::read;
+use crate::project::{Scratch, read};
 
 use esph::study::spec::StudySpec;
 use std::collections::BTreeSet;
@@ -83,12 +83,11 @@ fn every_spec_parses_and_every_reference_file_exists() {
 
 #[test]
 fn quick_profiles_run_and_pass() {
-    let out = std::env::temp_dir().join(format!("esph-studies-quick-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&out);
+    let out = Scratch::new("studies-quick");
     let run = Command::new(env!("CARGO_BIN_EXE_esph"))
         .current_dir(root())
         .args(["run", "all", "--profile", "quick", "--jobs", "2", "--out"])
-        .arg(&out)
+        .arg(&*out)
         .output()
         .expect("binary runs");
     let stdout = String::from_utf8_lossy(&run.stdout);

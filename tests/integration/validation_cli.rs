@@ -3,8 +3,8 @@
 //! allowed; the project root comes from the working directory or `--root`, never from the
 //! build directory; `index.md` follows each study as it finishes.
 
-use crate::project::{edit, esph_ci, root, scratch_project};
-use std::path::{Path, PathBuf};
+use crate::project::{Scratch, edit, esph_ci, root, scratch_project};
+use std::path::Path;
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
@@ -18,7 +18,7 @@ fn stderr(o: &Output) -> String {
 }
 
 /// A scratch project: the real `studies/` and `reference/`.
-fn project(name: &str) -> PathBuf {
+fn project(name: &str) -> Scratch {
     scratch_project("validation", name)
 }
 

@@ -66,7 +66,7 @@ fn esph_verdict_writes_small_files_that_the_summary_checks() {
          sweep.best_coarse = { method = [\"delta_sph\", \"delta_plus_sph\", \"esph_map_k4\", \"esph_map_shifting_k4\"], resolution = [10.0] }\n\
          sweep.best_fine = { method = [\"delta_sph\", \"delta_plus_sph\", \"esph_map_k4\", \"esph_map_shifting_k4\"], resolution = [10.0] }\n",
     );
-    let p = p.as_path();
+    let p: &std::path::Path = &p;
     let o = esph(p, &["verdict", "--jobs", "1"]);
     assert_eq!(o.status.code(), Some(0), "{}", text(&o));
     let out = String::from_utf8_lossy(&o.stdout).into_owned();

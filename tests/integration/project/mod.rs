@@ -1,8 +1,10 @@
 //! Scratch projects for the tests that drive the binary: the checkout's root, a flat copy of
 //! one of its folders, and the binary run in a directory with `CI` set or removed.
 //!
-//! Entry points: [`root`], [`copy_dir`], [`esph_ci`], [`text`], [`read`].
+//! Entry points: [`root`], [`Scratch`], [`scratch_project`], [`copy_dir`], [`esph_ci`],
+//! [`text`], [`read`].
 
+use std::ops::Deref;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
@@ -48,11 +50,48 @@ pub fn read(p: &Path) -> String {
     std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
 }
 
-/// A scratch project `<tmp>/esph-<prefix>-<name>-<pid>` holding copies of the real
+/// A scratch directory `<tmp>/esph-<name>-<pid>`, created empty and removed when dropped,
+/// unless the thread is panicking: a failing test keeps its files and names them on stderr.
+#[derive(Debug)]
+pub struct Scratch(PathBuf);
+
+impl Scratch {
+    /// `<tmp>/esph-<name>-<pid>`, emptied and created.
+    pub fn new(name: &str) -> Self {
+        let d = std::env::temp_dir().join(format!("esph-{name}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        std::fs::create_dir_all(&d).unwrap();
+        Scratch(d)
+    }
+}
+
+impl Deref for Scratch {
+    type Target = Path;
+    fn deref(&self) -> &Path {
+        &self.0
+    }
+}
+
+impl AsRef<Path> for Scratch {
+    fn as_ref(&self) -> &Path {
+        &self.0
+    }
+}
+
+impl Drop for Scratch {
+    fn drop(&mut self) {
+        if std::thread::panicking() {
+            eprintln!("kept the failing test's files in {}", self.0.display());
+        } else {
+            let _ = std::fs::remove_dir_all(&self.0);
+        }
+    }
+}
+
+/// A [`Scratch`] project `<tmp>/esph-<prefix>-<name>-<pid>` holding copies of the real
 /// `studies/` and `reference/`.
-pub fn scratch_project(prefix: &str, name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("esph-{prefix}-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
+pub fn scratch_project(prefix: &str, name: &str) -> Scratch {
+    let d = Scratch::new(&format!("{prefix}-{name}"));
     copy_dir(&root().join("studies"), &d.join("studies"));
     copy_dir(&root().join("reference"), &d.join("reference"));
     d
