@@ -22,7 +22,9 @@
 //! an entry whose viscosity has no `nu` (artificial viscosity, none), an inviscid study with
 //! a physical viscosity, `gain` together with `stretch`, `stretch` on SPH. No value in a file
 //! is silently ignored. An eSPH entry's `a_max` is bounded by [`A_MAX_LIMIT`] and its gain by
-//! [`GAIN_LIMIT`] (checked in the validation phase, like a study's `[ranges]`).
+//! [`GAIN_LIMIT`], an ASPH entry's `a_max` by [`A_MAX_LIMIT`] and the rest of it by
+//! [`AsphRun::new`](crate::method::asph::AsphRun::new) (checked in the validation phase, like a
+//! study's `[ranges]`).
 //!
 //! Entry points: [`Physics`], [`MethodEntry`] (parse a table), [`MethodEntry::resolve`]
 //! (physics in, [`ResolvedMethod`] out), [`StretchRule`].
@@ -274,12 +276,10 @@ impl MethodEntry {
             ));
         }
         if let Method::Asph(t) = &method {
-            if !((1.0..=A_MAX_LIMIT).contains(&t.a_max) && (0.0..=1.0).contains(&t.relaxation)) {
-                return Err(format!(
-                    "a_max = {} must be in [1, {A_MAX_LIMIT}] and relaxation = {} in [0, 1]",
-                    t.a_max, t.relaxation
-                ));
+            if !(1.0..=A_MAX_LIMIT).contains(&t.a_max) {
+                return Err(format!("a_max = {} must be in [1, {A_MAX_LIMIT}]", t.a_max));
             }
+            // The relaxation's range and the scale's viscosity rule: the solver's own checks.
             crate::method::asph::AsphRun::new(t)?;
         }
         let h = self.support_over_dx * dx;
