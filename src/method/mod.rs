@@ -53,6 +53,7 @@ pub mod density_diffusion;
 pub mod edac;
 pub mod eos;
 pub mod integrator;
+pub mod pair_cache;
 pub mod renormalisation;
 mod shape;
 mod shape_field;
@@ -401,6 +402,15 @@ pub struct RunConfig {
     /// Ramp gravity in over this time (Adami et al. 2012: `g(t) = g·½(sin((−½ + t/τ)π) + 1)`).
     #[serde(default)]
     pub gravity_ramp: Option<f64>,
+    /// Evaluate each pair's kernel once per evaluation for every pass that shares it
+    /// ([`pair_cache`], default on). Results are bit-identical either way (tested); off
+    /// re-evaluates the kernel in each pass, for A/B timing. Not part of a study file.
+    #[serde(skip, default = "cache_pair_kernels")]
+    pub cache_pair_kernels: bool,
+}
+
+fn cache_pair_kernels() -> bool {
+    true
 }
 
 impl Default for RunConfig {
@@ -414,6 +424,7 @@ impl Default for RunConfig {
             reorder_every: reorder_every(),
             neighbour_skin: skin(),
             gravity_ramp: None,
+            cache_pair_kernels: cache_pair_kernels(),
         }
     }
 }

@@ -27,6 +27,7 @@
 //! Entry points: [`RenormalisationPass`] with [`RenormalisationPass::compute`] and its
 //! per-particle outputs, [`PassInput`], [`min_eigenvalue`], [`inverse`].
 
+use super::pair_cache::PairCache;
 use super::shape::SolverShape;
 use super::shifting::{Shifting, SurfaceZone};
 use super::surface_detector::{LambdaClass, in_scan_region};
@@ -97,6 +98,9 @@ pub fn inverse<const D: usize>(t: &Tensor<D>) -> Option<Tensor<D>> {
 pub struct PassInput<'a, const D: usize, S, K> {
     /// Neighbour lists of the fluid particles (and beyond; only `[0, n_fluid)` is read).
     pub lists: &'a NeighbourLists<D>,
+    /// The lists' pair kernels of `kernel` under `rule`, when cached (an empty cache: the
+    /// pass evaluates them).
+    pub pairs: &'a PairCache<D>,
     /// Kernel shapes of the sources.
     pub shapes: &'a [S],
     /// `m/ρ` of the sources.
@@ -194,9 +198,13 @@ impl<const D: usize> RenormalisationPass<D> {
                     let mut grad_sum = Vector::<D>::zeros();
                     let mut rho_grad = Vector::<D>::zeros();
                     let mut shift_sum = Vector::<D>::zeros();
-                    for nb in nbs {
+                    let cached = input.pairs.in_chunk(input.lists, c, k);
+                    for (e, nb) in nbs.iter().enumerate() {
                         let j = nb.j as usize;
-                        let pk = S::pair(input.rule, input.kernel, si, &input.shapes[j], &nb.r);
+                        let pk = match cached.get(e) {
+                            Some(pk) => *pk,
+                            None => S::pair(input.rule, input.kernel, si, &input.shapes[j], &nb.r),
+                        };
                         let g = (pk.grad_i + pk.grad_j) * 0.5;
                         let vj = input.vol[j];
                         b -= (nb.r * vj) * g.transpose();

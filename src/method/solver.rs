@@ -6,7 +6,10 @@
 //!
 //! 1. **shapes** (eSPH): `a_i`, `H_i` from the current velocity and the step's `Δt`;
 //! 2. **neighbours**: Verlet-skin candidates from the cell grid, refined to exact CSR lists
-//!    with `r_ij` stored once and reused by every pass;
+//!    with `r_ij` stored once and reused by every pass; then, when the density and pressure
+//!    kernels are one and a second pass reads it, each entry's pair kernel, evaluated once
+//!    for the density, renormalisation, force, kick, EDAC and ASPH passes
+//!    ([`super::pair_cache`]; bit-identical to evaluating it in each);
 //! 3. **density**: summation `ρ_i = m_i w(0) + Σ_j m_j w_ij` (or the continuity value), EOS;
 //! 4. **walls**: Adami 2012 extrapolated `p_w`, `ρ_w`, `ṽ_w`; probes by Shepard interpolation;
 //!    then, only with Antuono density diffusion or shifting, **renormalisation**: `L_i`,
@@ -31,6 +34,7 @@ use super::boundary::{WallCondition, WallSums, wall_layers_needed};
 use super::density_diffusion::DensityDiffusion;
 use super::edac::EdacRun;
 use super::integrator::{StepAxis, stretched_dt};
+use super::pair_cache::PairCache;
 use super::renormalisation::{PassInput, RenormalisationPass};
 use super::shape::SolverShape;
 use super::shape_field::ShapeField;
@@ -292,6 +296,9 @@ pub struct Solver<const D: usize, S: SolverShape<D>> {
     diffusion: Option<DensityDiffusion>,
     /// The renormalisation pass, when a term needs it.
     renorm: Option<RenormalisationPass<D>>,
+    /// Whether the pair kernels are cached for the passes that share them ([`PairCache`]).
+    cache_pairs: bool,
+    pair_cache: PairCache<D>,
     search: VerletSearch<D>,
     lists: NeighbourLists<D>,
     shapes: Vec<S>,
@@ -422,6 +429,25 @@ impl<const D: usize, S: SolverShape<D>> Solver<D, S> {
                     .into(),
             ));
         }
+        let renorm = RenormalisationPass::new(
+            terms
+                .density_diffusion
+                .is_some_and(|d| d.needs_density_gradient()),
+            terms.shifting,
+        );
+        let same_kernel =
+            k_density.kind() == k_pressure.kind() && k_density.support() == k_pressure.support();
+        let cache_pairs = config.cache_pair_kernels
+            && PairCache::<D>::wanted(
+                same_kernel,
+                [
+                    !continuity,
+                    renorm.is_some(),
+                    continuity,
+                    optional.edac.is_some(),
+                    asph.is_some(),
+                ],
+            );
         Ok(Self {
             domain: scene.domain,
             walls_at: scene.walls_at,
@@ -489,12 +515,9 @@ impl<const D: usize, S: SolverShape<D>> Solver<D, S> {
             },
             wall_layers,
             diffusion: terms.density_diffusion,
-            renorm: RenormalisationPass::new(
-                terms
-                    .density_diffusion
-                    .is_some_and(|d| d.needs_density_gradient()),
-                terms.shifting,
-            ),
+            renorm,
+            cache_pairs,
+            pair_cache: PairCache::default(),
             search: VerletSearch::new(scene.domain, config.neighbour_skin),
             lists: NeighbourLists::default(),
             shapes: vec![S::default(); n],
@@ -662,6 +685,7 @@ impl<const D: usize, S: SolverShape<D>> Solver<D, S> {
             + self.partials.capacity() * std::mem::size_of::<Partial>()
             + self.order.capacity() * 4
             + self.renorm.as_ref().map_or(0, |r| r.heap_bytes())
+            + self.pair_cache.heap_bytes()
     }
 
     /// Gravity at time `t` (with the optional Adami 2012 ramp).
@@ -930,11 +954,20 @@ impl<const D: usize, S: SolverShape<D>> Solver<D, S> {
         let raw = self.pressure_form != PressureForm::Monaghan1992;
         let offset = self.tensile.map_or(0.0, |t| t.offset());
         let eos_pressure = self.edac.is_none();
+        // 2b. The pair kernels, when more than one pass reads them (timed with the neighbours).
+        if self.cache_pairs {
+            self.pair_cache
+                .fill(&self.lists, &self.shapes, self.rule, kd, nf);
+        }
+        let t2b = Instant::now();
+        self.times.neighbours += t2b - t2;
+        let t2 = t2b;
         // 3. Density and pressure of the fluid.
         {
             let Particles { m, rho, p, .. } = &mut self.particles;
             let (lists, shapes, rule, k, eos) =
                 (&self.lists, &self.shapes, self.rule, kd, &self.eos);
+            let (cache, cached_pairs) = (&self.pair_cache, self.cache_pairs);
             let summation = !self.continuity;
             let w0 = k.value(0.0);
             rho[..nf]
@@ -950,9 +983,16 @@ impl<const D: usize, S: SolverShape<D>> Solver<D, S> {
                         if summation {
                             let si = &shapes[i];
                             let mut sum = m[i] * w0;
-                            for nb in chunk.of(kk) {
-                                let j = nb.j as usize;
-                                sum += m[j] * S::pair_value(rule, k, si, &shapes[j], &nb.r);
+                            if cached_pairs {
+                                let cached = cache.in_chunk(lists, c, kk);
+                                for (nb, pk) in chunk.of(kk).iter().zip(cached) {
+                                    sum += m[nb.j as usize] * pk.w;
+                                }
+                            } else {
+                                for nb in chunk.of(kk) {
+                                    let j = nb.j as usize;
+                                    sum += m[j] * S::pair_value(rule, k, si, &shapes[j], &nb.r);
+                                }
                             }
                             rho_c[kk] = sum;
                         }
@@ -1046,6 +1086,7 @@ impl<const D: usize, S: SolverShape<D>> Solver<D, S> {
             let Particles { v, rho, .. } = &self.particles;
             renorm.compute(&PassInput {
                 lists: &self.lists,
+                pairs: &self.pair_cache,
                 shapes: &self.shapes,
                 vol: &self.vol,
                 rho,
@@ -1107,7 +1148,7 @@ impl<const D: usize, S: SolverShape<D>> Solver<D, S> {
                 rho0_g_over_c2: *g * (self.eos.rho0 / (self.eos.c0 * self.eos.c0)),
             };
             let plain = ctx.is_plain();
-            let lists = &self.lists;
+            let (lists, cache) = (&self.lists, &self.pair_cache);
             self.wall_force_chunks
                 .resize(nf.div_ceil(CHUNK), [Vector::<D>::zeros(); 2]);
             // One chunk of fluid particles; `shift_c` is empty without a transport velocity.
@@ -1120,10 +1161,13 @@ impl<const D: usize, S: SolverShape<D>> Solver<D, S> {
                 *fw = [Vector::<D>::zeros(); 2];
                 for kk in 0..acc_c.len() {
                     let i = c * CHUNK + kk;
-                    let f = if plain {
-                        ctx.force::<true>(i, chunk.of(kk))
-                    } else {
-                        ctx.force::<false>(i, chunk.of(kk))
+                    let cached = cache.in_chunk(lists, c, kk);
+                    let nbs = chunk.of(kk);
+                    let f = match (plain, cached.is_empty()) {
+                        (true, true) => ctx.force::<true, false>(i, nbs, cached),
+                        (true, false) => ctx.force::<true, true>(i, nbs, cached),
+                        (false, true) => ctx.force::<false, false>(i, nbs, cached),
+                        (false, false) => ctx.force::<false, true>(i, nbs, cached),
                     };
                     acc_c[kk] = f.acc;
                     drho_c[kk] = f.drho;
@@ -1182,6 +1226,7 @@ impl<const D: usize, S: SolverShape<D>> Solver<D, S> {
             self.h,
         );
         let (v, wall_v) = (&self.particles.v, &self.wall_v);
+        let cache = &self.pair_cache;
         self.asph_grad
             .par_chunks_mut(CHUNK)
             .zip(self.asph_ideal.par_chunks_mut(CHUNK))
@@ -1194,10 +1239,13 @@ impl<const D: usize, S: SolverShape<D>> Solver<D, S> {
                     let nbs = chunk.of(kk);
                     let (mut a, mut b) = (Tensor::<D>::zeros(), Tensor::<D>::zeros());
                     let mut first = Vector::<D>::zeros();
-                    for nb in nbs {
+                    let cached = cache.in_chunk(lists, c, kk);
+                    for (e, nb) in nbs.iter().enumerate() {
                         let j = nb.j as usize;
-                        let g = S::geometry(rule, si, &shapes[j], &nb.r);
-                        let pk = S::pair_from(rule, kp, &g);
+                        let pk = match cached.get(e) {
+                            Some(pk) => *pk,
+                            None => S::pair(rule, kp, si, &shapes[j], &nb.r),
+                        };
                         let grad = (pk.grad_i + pk.grad_j) * (0.5 * vol[j]);
                         let vj = if j < nf { v[j] } else { wall_v[j - nf] };
                         a += (vj - v[i]) * grad.transpose();
@@ -1270,12 +1318,17 @@ impl<const D: usize, S: SolverShape<D>> Solver<D, S> {
         let nf = self.particles.n_fluid();
         let m = &self.particles.m;
         let (shapes, rule, acc) = (&self.shapes, self.rule, &self.acc);
-        self.lists.map_into(&mut self.drho_kick, |i, neighbours| {
+        let (lists, cache) = (&self.lists, &self.pair_cache);
+        lists.map_into(&mut self.drho_kick, |i, neighbours| {
             let si = &shapes[i];
+            let cached = cache.of(lists, i);
             let mut sum = 0.0;
-            for nb in neighbours {
+            for (e, nb) in neighbours.iter().enumerate() {
                 let j = nb.j as usize;
-                let gd = S::pair(rule, kd, si, &shapes[j], &nb.r);
+                let gd = match cached.get(e) {
+                    Some(pk) => *pk,
+                    None => S::pair(rule, kd, si, &shapes[j], &nb.r),
+                };
                 let a_j = if j < nf { acc[j] } else { Vector::<D>::zeros() };
                 sum += m[j] * (acc[i] - a_j).dot(&((gd.grad_i + gd.grad_j) * 0.5));
             }
@@ -1295,12 +1348,17 @@ impl<const D: usize, S: SolverShape<D>> Solver<D, S> {
         {
             let Particles { m, v, rho, p, .. } = &self.particles;
             let (shapes, rule, vol) = (&self.shapes, self.rule, &self.vol);
-            self.lists.map_into(&mut self.dp, |i, neighbours| {
+            let (lists, cache) = (&self.lists, &self.pair_cache);
+            lists.map_into(&mut self.dp, |i, neighbours| {
                 let si = &shapes[i];
+                let cached = cache.of(lists, i);
                 let mut sum = 0.0;
-                for nb in neighbours {
+                for (entry, nb) in neighbours.iter().enumerate() {
                     let j = nb.j as usize;
-                    let pk = S::pair(rule, kp, si, &shapes[j], &nb.r);
+                    let pk = match cached.get(entry) {
+                        Some(pk) => *pk,
+                        None => S::pair(rule, kp, si, &shapes[j], &nb.r),
+                    };
                     let g = (pk.grad_i + pk.grad_j) * 0.5;
                     // Walls enter with their prescribed velocity.
                     sum += e.pair(
@@ -1744,11 +1802,15 @@ impl<const D: usize, S: SolverShape<D>, KD: Kernel<D>, KP: Kernel<D>>
     /// mean subtraction, the difference and Adami pressure forms, the transport velocity,
     /// the tensile control, continuity density): callers pass `true` only when
     /// [`Self::is_plain`] holds, and the result is then bit-identical to `false`'s.
+    /// `CACHED` reads each pair's pressure kernel from `cached` (the pair cache, one entry
+    /// per neighbour) and computes the pair's geometry only for the terms that still need it;
+    /// otherwise the geometry is computed once per pair up front, as every kernel needs it.
     #[inline]
-    fn force<const PLAIN: bool>(
+    fn force<const PLAIN: bool, const CACHED: bool>(
         &self,
         i: usize,
         neighbours: &[crate::neighbour::Neighbour<D>],
+        cached: &[crate::smoothing::PairKernel<D>],
     ) -> Forces<D> {
         let (rho_i, v_i, coef_i) = (self.rho[i], self.v[i], self.coef[i]);
         let si = &self.shapes[i];
@@ -1788,7 +1850,7 @@ impl<const D: usize, S: SolverShape<D>, KD: Kernel<D>, KP: Kernel<D>>
         // `D_i / (δ h_s c₀)`: the density diffusion from the fluid neighbours.
         let mut diffusion_sum = 0.0;
         let zero = Vector::<D>::zeros();
-        for nb in neighbours {
+        for (e, nb) in neighbours.iter().enumerate() {
             let j = nb.j as usize;
             let r = &nb.r;
             let sj = &self.shapes[j];
@@ -1798,9 +1860,24 @@ impl<const D: usize, S: SolverShape<D>, KD: Kernel<D>, KP: Kernel<D>>
                 None => coef_j,
             };
             let wall = j >= self.nf;
-            // The pair's transformed distances, shared by every kernel below.
-            let geom = S::geometry(self.rule, si, sj, r);
-            let pk = S::pair_from(self.rule, self.k_pressure, &geom);
+            // The pair's transformed distances, shared by every kernel below: computed at
+            // most once, and only when a kernel is not in the pair cache.
+            let (pk, geom) = if CACHED {
+                (cached[e], None)
+            } else {
+                let g = S::geometry(self.rule, si, sj, r);
+                (S::pair_from(self.rule, self.k_pressure, &g), Some(g))
+            };
+            // (A macro, not a closure: a closure called from several terms was not inlined,
+            // which cost eSPH's force pass a fifth.)
+            macro_rules! geom {
+                () => {
+                    match geom {
+                        Some(g) => g,
+                        None => S::geometry(self.rule, si, sj, r),
+                    }
+                };
+            }
             if standard {
                 // Müller: coef = p, times ½ m_j/ρ_j (÷ρ_i below); Monaghan: coef = p/ρ², times m_j.
                 let weight = match self.form {
@@ -1831,7 +1908,7 @@ impl<const D: usize, S: SolverShape<D>, KD: Kernel<D>, KP: Kernel<D>>
             if optional {
                 let g = (pk.grad_i + pk.grad_j) * 0.5;
                 if let Some(tv) = &self.transport {
-                    let ghalf = tv.half_gradient::<S>(self.rule, &geom);
+                    let ghalf = tv.half_gradient::<S>(self.rule, &geom!());
                     tv.add_pair(
                         &mut sums,
                         &me,
@@ -1845,7 +1922,7 @@ impl<const D: usize, S: SolverShape<D>, KD: Kernel<D>, KP: Kernel<D>>
                     let stress_j = t.stress(self.p[j], rho_j);
                     // A pair-symmetric kernel value (per_term's `w` is `i`'s own kernel).
                     let w = if self.rule == PairRule::PerTerm {
-                        S::value_from(PairRule::Average, self.k_pressure, &geom)
+                        S::value_from(PairRule::Average, self.k_pressure, &geom!())
                     } else {
                         pk.w
                     };
@@ -1868,7 +1945,7 @@ impl<const D: usize, S: SolverShape<D>, KD: Kernel<D>, KP: Kernel<D>>
                 let gd = if self.density_is_pressure {
                     pk
                 } else {
-                    S::pair_from(self.rule, self.k_density, &geom)
+                    S::pair_from(self.rule, self.k_density, &geom!())
                 };
                 let mean = (gd.grad_i + gd.grad_j) * 0.5;
                 if !PLAIN && self.continuity {
@@ -1894,7 +1971,7 @@ impl<const D: usize, S: SolverShape<D>, KD: Kernel<D>, KP: Kernel<D>>
                 Viscosity::None => {}
                 Viscosity::Muller2003 { nu } => {
                     let l = if self.metric {
-                        S::value_from(self.visc_rule, self.k_visc, &geom)
+                        S::value_from(self.visc_rule, self.k_visc, &geom!())
                     } else {
                         self.k_visc.value(r.norm())
                     };

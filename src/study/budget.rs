@@ -56,10 +56,12 @@ impl fmt::Display for Estimate {
 
 /// Heap bytes per particle of a flow simulation whose neighbour search reaches
 /// `reach_over_dx` lattice spacings (support radius × `a_max`) in `dim` dimensions: 1 KiB of
-/// particle state, shapes and cell grid, plus 32 bytes per neighbour candidate of the Verlet
-/// lists with their 20 % skin. `esph bench` (dam break, support 2Δx, a_max 1.8) measures
+/// particle state, shapes and cell grid, 32 bytes per neighbour candidate of the Verlet
+/// lists with their 20 % skin, and the pair-kernel cache (`w` and two gradients, 8(1 + 2·dim)
+/// bytes per list entry, one entry per 1.2^dim candidates; on only when passes share a kernel,
+/// counted always). `esph bench` (dam break, support 2Δx, a_max 1.8, no cache) measures
 /// 0.9–1.0 kB of solver heap and 2.6 kB of peak resident memory per particle, where this
-/// gives 2.9 kB.
+/// gives 4.5 kB.
 pub fn flow_bytes_per_particle(dim: u32, reach_over_dx: f64) -> f64 {
     let r = 1.2 * reach_over_dx;
     let candidates = if dim == 3 {
@@ -67,7 +69,8 @@ pub fn flow_bytes_per_particle(dim: u32, reach_over_dx: f64) -> f64 {
     } else {
         std::f64::consts::PI * r * r
     };
-    1024.0 + 32.0 * candidates
+    let entries = candidates / 1.2f64.powi(dim as i32);
+    1024.0 + 32.0 * candidates + 8.0 * (1 + 2 * dim) as f64 * entries
 }
 
 /// Particles of a 2D box `width × height` of fluid spacing `dx` (a lattice of

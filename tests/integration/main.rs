@@ -20,6 +20,7 @@ mod harness;
 mod html_report;
 mod kernel_conformance;
 mod neighbour;
+mod pair_cache;
 mod pair_rules;
 mod project;
 mod runner;

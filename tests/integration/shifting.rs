@@ -7,6 +7,7 @@
 
 use esph::kernel::{Kernel, KernelKind};
 use esph::math::{Tensor, Vector, symmetric_eigen};
+use esph::method::pair_cache::PairCache;
 use esph::method::renormalisation::{INVERT_ABOVE, PassInput, RenormalisationPass};
 use esph::method::shifting::SurfaceZone;
 use esph::method::*;
@@ -132,6 +133,7 @@ fn the_renormalisation_pass_agrees_with_a_brute_force_evaluation() {
     let mut pass = RenormalisationPass::new(true, Some(sun())).unwrap();
     pass.compute(&PassInput {
         lists: &lists,
+        pairs: &PairCache::default(),
         shapes: &shapes,
         vol: &vol,
         rho: &p.rho,

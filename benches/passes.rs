@@ -1,0 +1,135 @@
+//! Criterion benchmarks of each solver pass on its own: the issue-4 dam-break block
+//! (`Δx = 0.03`, 2 211 fluid particles, fixed `Δt`) after 300 steps, on one thread, for SPH
+//! and eSPH (gain 100) with the bench's terms (`esph bench`), and δ⁺-SPH (Sun et al. 2017:
+//! the modern baseline of `studies/methods.toml`, Wendland C2 at 3Δx, continuity density with
+//! Antuono's diffusion and shifting), whose passes share the pair-kernel cache, also with the
+//! cache off (`delta_plus_sph_uncached`: the same numbers, each pass evaluating its kernels).
+//!
+//! Each benchmark steps the solver and reports only the named pass's time (the solver's own
+//! pass timers, [`esph::method::PassTimes`], through criterion's `iter_custom`), so a pass's
+//! cost per step comes with criterion's statistics and its change detection. Samples step
+//! the state on from step 300 and start again from there after 1000 steps, so they all
+//! measure the same stretch of the collapse.
+//! `cargo bench --bench passes`.
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use esph::bench::{bench_config, bench_method, bench_scene};
+use esph::method::{Method, RunConfig, Simulation};
+use esph::scene::{Scene, dam_break};
+use esph::smoothing::Stretch;
+use std::hint::black_box;
+use std::time::Duration;
+
+/// δ⁺-SPH as `studies/methods.toml` defines `delta_plus_sph` (its step rule aside: the bench
+/// steps at the fixed `Δt` of [`bench_config`]).
+const DELTA_PLUS_SPH: &str = r#"
+method = "sph"
+density = { kind = "continuity", kernel = "wendland_c2" }
+eos = { kind = "tait", clamp_negative = true, sound = { c0 = 62.6 } }
+pressure = { form = "monaghan1992", kernel = "wendland_c2" }
+viscosity = { kind = "monaghan1992", alpha = 0.1 }
+density_diffusion = { kind = "antuono2010", delta = 0.1 }
+shifting = { kind = "sun2017" }
+"#;
+
+/// The bench's dam break with support `3Δx` (what the Wendland C2 entries use).
+fn scene_support_3dx(dx: f64) -> Scene<2> {
+    dam_break::<2>(1.0, 2.0, 4.0, 3.0, dx, 3.0 * dx, 4, 1000.0, 9.81)
+}
+
+/// Steps a benchmark runs from the settled state before it starts again.
+const SPAN: u64 = 1000;
+
+fn one_thread() -> rayon::ThreadPool {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap()
+}
+
+fn passes(c: &mut Criterion) {
+    let dx = 0.03;
+    let stretch = Stretch {
+        gain: 100.0,
+        a_max: 1.8,
+    };
+    let delta_plus: Method = toml::from_str(DELTA_PLUS_SPH).expect("δ⁺-SPH spec");
+    let uncached = RunConfig {
+        cache_pair_kernels: false,
+        ..bench_config()
+    };
+    let cases = [
+        ("sph", bench_method(None), bench_scene(dx), bench_config()),
+        (
+            "esph",
+            bench_method(Some(stretch)),
+            bench_scene(dx),
+            bench_config(),
+        ),
+        (
+            "delta_plus_sph",
+            delta_plus,
+            scene_support_3dx(dx),
+            bench_config(),
+        ),
+        (
+            "delta_plus_sph_uncached",
+            delta_plus,
+            scene_support_3dx(dx),
+            uncached,
+        ),
+    ];
+    for (name, method, scene, config) in cases {
+        let pool = one_thread();
+        // The state after 300 steps; benchmarks step it on for at most `SPAN` steps before
+        // starting again from there (untimed), so every sample sees the same stretch of the
+        // collapse.
+        let settled = || {
+            let mut sim = Simulation::new(method, scene.clone(), config).expect("bench solver");
+            let out = sim.run(f64::INFINITY, 300, |_, _| {});
+            assert!(out.is_completed(), "{name}: {out:?}");
+            sim
+        };
+        let mut sim = pool.install(settled);
+        let mut group = c.benchmark_group(format!("pass/{name}"));
+        // The passes the method runs (more than 1 % of its warm-up time; the others are
+        // the timers' own overhead).
+        let total = sim.times().total().as_secs_f64();
+        let timed: Vec<&str> = sim
+            .times()
+            .entries()
+            .iter()
+            .filter(|(_, t)| t.as_secs_f64() > 0.01 * total)
+            .map(|(pass, _)| *pass)
+            .collect();
+        for pass in timed {
+            group.bench_function(pass, |b| {
+                pool.install(|| {
+                    b.iter_custom(|iters| {
+                        if sim.diagnostics().step > 300 + SPAN {
+                            sim = settled();
+                        }
+                        sim.reset_times();
+                        for _ in 0..iters {
+                            let step = sim.step();
+                            assert!(black_box(step).is_ok(), "{name} went unstable");
+                        }
+                        let times = sim.times().entries();
+                        times.iter().find(|(p, _)| *p == pass).map(|e| e.1).unwrap()
+                    })
+                })
+            });
+        }
+        group.finish();
+    }
+}
+
+criterion_group! {
+    name = benches;
+    config = Criterion::default()
+        .sample_size(20)
+        .warm_up_time(Duration::from_millis(300))
+        .measurement_time(Duration::from_secs(2));
+    targets = passes
+}
+criterion_main!(benches);

@@ -1,0 +1,112 @@
+//! The pair-kernel cache: each fluid particle's neighbour-list entries with their
+//! [`PairKernel`] (`w_ij`, `g_i`, `g_j` of the density kernel under the pair rule), evaluated
+//! once per force evaluation and read by every pass that would otherwise evaluate the same
+//! kernel again.
+//!
+//! With δ-SPH and δ⁺-SPH terms (one kernel for density and pressure, continuity density,
+//! the renormalisation pass) a pair's kernel was evaluated three times per evaluation: the
+//! renormalisation, the force pass and the continuity kick (`Σ_j m_j (a_i − a_j)·ḡ_ij`);
+//! for eSPH and ASPH each evaluation is two shaped kernels ([`PairRule::Average`]). The
+//! cache evaluates it once, with the same call ([`SolverShape::pair`]) every reader made,
+//! so the numbers are bit-identical: the readers keep their summation order (list order)
+//! and read exactly the `PairKernel` they computed before.
+//!
+//! It is on ([`PairCache::wanted`]) when the density and pressure kernels are one kernel
+//! and a second pass reads it (summation density, the renormalisation, continuity's kick,
+//! EDAC, ASPH's velocity gradient); otherwise every pass evaluates its own kernel as before. Entry points:
+//! [`PairCache::fill`], [`PairCache::of`].
+//!
+//! [`PairRule::Average`]: crate::smoothing::PairRule::Average
+
+use super::shape::SolverShape;
+use crate::kernel::Kernel;
+use crate::neighbour::{CHUNK, NeighbourLists};
+use crate::smoothing::{PairKernel, PairRule};
+use rayon::prelude::*;
+
+/// Per chunk of the neighbour lists, one [`PairKernel`] per entry (same offsets).
+#[derive(Clone, Debug, Default)]
+pub struct PairCache<const D: usize> {
+    chunks: Vec<Vec<PairKernel<D>>>,
+    /// Query particles covered (the fluid); 0 while off.
+    n: usize,
+}
+
+impl<const D: usize> PairCache<D> {
+    /// Whether the cache pays: one kernel for density and pressure (the force pass reads it)
+    /// and at least one other reader on: `[summation density, the renormalisation,
+    /// continuity's kick, EDAC, ASPH's velocity gradient]`.
+    pub fn wanted(same_kernel: bool, other_readers: [bool; 5]) -> bool {
+        same_kernel && other_readers.contains(&true)
+    }
+
+    /// Evaluates `kernel` under `rule` for every entry of the first `n_fluid` query
+    /// particles of `lists` (a rayon task per chunk, each writing its own chunk).
+    pub fn fill<S: SolverShape<D>, K: Kernel<D>>(
+        &mut self,
+        lists: &NeighbourLists<D>,
+        shapes: &[S],
+        rule: PairRule,
+        kernel: &K,
+        n_fluid: usize,
+    ) {
+        let chunks = n_fluid.div_ceil(CHUNK);
+        self.n = n_fluid;
+        self.chunks.resize_with(chunks, Vec::new);
+        self.chunks
+            .par_iter_mut()
+            .zip(lists.chunks[..chunks].par_iter())
+            .enumerate()
+            .for_each(|(c, (out, list))| {
+                out.clear();
+                let rows = list.offsets.len() - 1;
+                for k in 0..rows.min(n_fluid - c * CHUNK) {
+                    let si = &shapes[c * CHUNK + k];
+                    out.extend(
+                        list.of(k)
+                            .iter()
+                            .map(|nb| S::pair(rule, kernel, si, &shapes[nb.j as usize], &nb.r)),
+                    );
+                }
+            });
+    }
+
+    /// Turns the cache off: [`Self::of`] gives empty slices.
+    pub fn clear(&mut self) {
+        self.n = 0;
+    }
+
+    /// The kernels of fluid particle `i`'s entries, in list order (empty when off or when
+    /// `i` is not covered).
+    #[inline]
+    pub fn of<'a>(&'a self, lists: &NeighbourLists<D>, i: usize) -> &'a [PairKernel<D>] {
+        if i >= self.n {
+            return &[];
+        }
+        self.in_chunk(lists, i / CHUNK, i % CHUNK)
+    }
+
+    /// As [`Self::of`] for the `k`-th particle of chunk `c`.
+    #[inline]
+    pub fn in_chunk<'a>(
+        &'a self,
+        lists: &NeighbourLists<D>,
+        c: usize,
+        k: usize,
+    ) -> &'a [PairKernel<D>] {
+        if c * CHUNK + k >= self.n {
+            return &[];
+        }
+        let offsets = &lists.chunks[c].offsets;
+        &self.chunks[c][offsets[k] as usize..offsets[k + 1] as usize]
+    }
+
+    /// Heap bytes held.
+    pub fn heap_bytes(&self) -> usize {
+        self.chunks
+            .iter()
+            .map(|c| c.capacity() * std::mem::size_of::<PairKernel<D>>())
+            .sum::<usize>()
+            + self.chunks.capacity() * std::mem::size_of::<Vec<PairKernel<D>>>()
+    }
+}
