@@ -28,7 +28,7 @@ use rayon::prelude::*;
 #[derive(Clone, Debug, Default)]
 pub struct PairCache<const D: usize> {
     chunks: Vec<Vec<PairKernel<D>>>,
-    /// Query particles covered (the fluid); 0 while off.
+    /// Query particles covered (the fluid); 0 until filled (off).
     n: usize,
 }
 
@@ -69,11 +69,6 @@ impl<const D: usize> PairCache<D> {
                     );
                 }
             });
-    }
-
-    /// Turns the cache off: [`Self::of`] gives empty slices.
-    pub fn clear(&mut self) {
-        self.n = 0;
     }
 
     /// The kernels of fluid particle `i`'s entries, in list order (empty when off or when
