@@ -13,7 +13,7 @@
 //! `cargo bench --bench passes`.
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use esph::bench::{bench_config, bench_method, bench_scene};
+use esph::bench::{bench_config, bench_method, bench_pool, bench_scene};
 use esph::method::{Method, RunConfig, Simulation};
 use esph::scene::{Scene, dam_break};
 use esph::smoothing::Stretch;
@@ -39,13 +39,6 @@ fn scene_support_3dx(dx: f64) -> Scene<2> {
 
 /// Steps a benchmark runs from the settled state before it starts again.
 const SPAN: u64 = 1000;
-
-fn one_thread() -> rayon::ThreadPool {
-    rayon::ThreadPoolBuilder::new()
-        .num_threads(1)
-        .build()
-        .unwrap()
-}
 
 fn passes(c: &mut Criterion) {
     let dx = 0.03;
@@ -80,7 +73,7 @@ fn passes(c: &mut Criterion) {
         ),
     ];
     for (name, method, scene, config) in cases {
-        let pool = one_thread();
+        let pool = bench_pool(1);
         // The state after 300 steps; benchmarks step it on for at most `SPAN` steps before
         // starting again from there (untimed), so every sample sees the same stretch of the
         // collapse.

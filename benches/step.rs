@@ -4,20 +4,12 @@
 //! `cargo bench --bench step`.
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use esph::bench::{bench_config, bench_method, bench_scene};
+use esph::bench::{bench_config, bench_method, bench_pool, bench_scene};
 use esph::method::Simulation;
 use esph::neighbour::{CellGrid, NeighbourLists, Prune, Roles};
 use esph::smoothing::{Isotropic, Stretch};
 use std::hint::black_box;
 use std::time::Duration;
-
-/// A one-thread pool: work runs on the calling worker, as in `esph bench --threads 1`.
-fn one_thread() -> rayon::ThreadPool {
-    rayon::ThreadPoolBuilder::new()
-        .num_threads(1)
-        .build()
-        .unwrap()
-}
 
 /// A dam-break state after `steps` steps (the column has started to collapse).
 fn settled(dx: f64, steps: u64, esph: Option<Stretch>) -> Simulation<2> {
@@ -38,7 +30,7 @@ fn neighbour_search(c: &mut Criterion) {
         };
         let mut grid = CellGrid::new(bench_scene(dx).domain);
         let mut lists = NeighbourLists::default();
-        let pool = one_thread();
+        let pool = bench_pool(1);
         c.bench_function(
             &format!("neighbour_search/dam_break/n_fluid={}/1thread", p.n_fluid()),
             |b| {
@@ -67,7 +59,7 @@ fn full_step(c: &mut Criterion) {
         a_max: 1.8,
     };
     for (name, esph) in [("sph", None), ("esph", Some(stretch))] {
-        let pool = one_thread();
+        let pool = bench_pool(1);
         let mut sim = pool.install(|| settled(0.03, 1000, esph));
         c.bench_function(&format!("step/dam_break_dx0.03/{name}/1thread"), |b| {
             pool.install(|| b.iter(|| black_box(sim.step().is_ok())))

@@ -229,13 +229,17 @@ pub fn process_cpu_seconds() -> Option<f64> {
     Some(ticks / 100.0)
 }
 
-/// Runs one (method, threads) case.
-pub fn run_case(method: Method, threads: usize, config: &BenchConfig) -> BenchRow {
-    let pool = rayon::ThreadPoolBuilder::new()
+/// A rayon pool of `threads` workers for one bench run (the criterion benches use it too).
+pub fn bench_pool(threads: usize) -> rayon::ThreadPool {
+    rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
-        .expect("rayon pool");
-    pool.install(|| {
+        .expect("rayon pool")
+}
+
+/// Runs one (method, threads) case.
+pub fn run_case(method: Method, threads: usize, config: &BenchConfig) -> BenchRow {
+    bench_pool(threads).install(|| {
         let scene = bench_scene(config.dx);
         let mut sim =
             Simulation::new(method, scene, bench_config_at(config.dx)).expect("bench solver");

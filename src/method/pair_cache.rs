@@ -14,12 +14,13 @@
 //! It is on ([`PairCache::wanted`]) when the density and pressure kernels are one kernel
 //! and a second pass reads it (summation density, the renormalisation, continuity's kick,
 //! EDAC, ASPH's velocity gradient); otherwise every pass evaluates its own kernel as before. Entry points:
-//! [`PairCache::fill`], [`PairCache::of`].
+//! [`PairCache::fill`], [`PairCache::of`], and for the readers [`cached_or_evaluated`].
 //!
 //! [`PairRule::Average`]: crate::smoothing::PairRule::Average
 
 use super::shape::SolverShape;
 use crate::kernel::Kernel;
+use crate::math::Vector;
 use crate::neighbour::{CHUNK, NeighbourLists};
 use crate::smoothing::{PairKernel, PairRule};
 use rayon::prelude::*;
@@ -75,9 +76,6 @@ impl<const D: usize> PairCache<D> {
     /// `i` is not covered).
     #[inline]
     pub fn of<'a>(&'a self, lists: &NeighbourLists<D>, i: usize) -> &'a [PairKernel<D>] {
-        if i >= self.n {
-            return &[];
-        }
         self.in_chunk(lists, i / CHUNK, i % CHUNK)
     }
 
@@ -103,5 +101,24 @@ impl<const D: usize> PairCache<D> {
             .map(|c| c.capacity() * std::mem::size_of::<PairKernel<D>>())
             .sum::<usize>()
             + self.chunks.capacity() * std::mem::size_of::<Vec<PairKernel<D>>>()
+    }
+}
+
+/// Entry `e`'s pair kernel for a reader of the cache: the cached one when `cached` (from
+/// [`PairCache::of`] or [`PairCache::in_chunk`]) holds it, otherwise `S::pair` evaluated at
+/// `r` with the shapes `si`, `sj`, exactly as the cache would have.
+#[inline(always)]
+pub fn cached_or_evaluated<const D: usize, S: SolverShape<D>, K: Kernel<D>>(
+    cached: &[PairKernel<D>],
+    e: usize,
+    rule: PairRule,
+    kernel: &K,
+    si: &S,
+    sj: &S,
+    r: &Vector<D>,
+) -> PairKernel<D> {
+    match cached.get(e) {
+        Some(pk) => *pk,
+        None => S::pair(rule, kernel, si, sj, r),
     }
 }

@@ -27,7 +27,7 @@
 //! Entry points: [`RenormalisationPass`] with [`RenormalisationPass::compute`] and its
 //! per-particle outputs, [`PassInput`], [`min_eigenvalue`], [`inverse`].
 
-use super::pair_cache::PairCache;
+use super::pair_cache::{PairCache, cached_or_evaluated};
 use super::shape::SolverShape;
 use super::shifting::{Shifting, SurfaceZone};
 use super::surface_detector::{LambdaClass, in_scan_region};
@@ -201,10 +201,15 @@ impl<const D: usize> RenormalisationPass<D> {
                     let cached = input.pairs.in_chunk(input.lists, c, k);
                     for (e, nb) in nbs.iter().enumerate() {
                         let j = nb.j as usize;
-                        let pk = match cached.get(e) {
-                            Some(pk) => *pk,
-                            None => S::pair(input.rule, input.kernel, si, &input.shapes[j], &nb.r),
-                        };
+                        let pk = cached_or_evaluated(
+                            cached,
+                            e,
+                            input.rule,
+                            input.kernel,
+                            si,
+                            &input.shapes[j],
+                            &nb.r,
+                        );
                         let g = (pk.grad_i + pk.grad_j) * 0.5;
                         let vj = input.vol[j];
                         b -= (nb.r * vj) * g.transpose();

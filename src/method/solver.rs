@@ -34,7 +34,7 @@ use super::boundary::{WallCondition, WallSums, wall_layers_needed};
 use super::density_diffusion::DensityDiffusion;
 use super::edac::EdacRun;
 use super::integrator::{StepAxis, stretched_dt};
-use super::pair_cache::PairCache;
+use super::pair_cache::{PairCache, cached_or_evaluated};
 use super::renormalisation::{PassInput, RenormalisationPass};
 use super::shape::SolverShape;
 use super::shape_field::ShapeField;
@@ -1242,10 +1242,7 @@ impl<const D: usize, S: SolverShape<D>> Solver<D, S> {
                     let cached = cache.in_chunk(lists, c, kk);
                     for (e, nb) in nbs.iter().enumerate() {
                         let j = nb.j as usize;
-                        let pk = match cached.get(e) {
-                            Some(pk) => *pk,
-                            None => S::pair(rule, kp, si, &shapes[j], &nb.r),
-                        };
+                        let pk = cached_or_evaluated(cached, e, rule, kp, si, &shapes[j], &nb.r);
                         let grad = (pk.grad_i + pk.grad_j) * (0.5 * vol[j]);
                         let vj = if j < nf { v[j] } else { wall_v[j - nf] };
                         a += (vj - v[i]) * grad.transpose();
@@ -1325,10 +1322,7 @@ impl<const D: usize, S: SolverShape<D>> Solver<D, S> {
             let mut sum = 0.0;
             for (e, nb) in neighbours.iter().enumerate() {
                 let j = nb.j as usize;
-                let gd = match cached.get(e) {
-                    Some(pk) => *pk,
-                    None => S::pair(rule, kd, si, &shapes[j], &nb.r),
-                };
+                let gd = cached_or_evaluated(cached, e, rule, kd, si, &shapes[j], &nb.r);
                 let a_j = if j < nf { acc[j] } else { Vector::<D>::zeros() };
                 sum += m[j] * (acc[i] - a_j).dot(&((gd.grad_i + gd.grad_j) * 0.5));
             }
@@ -1355,10 +1349,7 @@ impl<const D: usize, S: SolverShape<D>> Solver<D, S> {
                 let mut sum = 0.0;
                 for (entry, nb) in neighbours.iter().enumerate() {
                     let j = nb.j as usize;
-                    let pk = match cached.get(entry) {
-                        Some(pk) => *pk,
-                        None => S::pair(rule, kp, si, &shapes[j], &nb.r),
-                    };
+                    let pk = cached_or_evaluated(cached, entry, rule, kp, si, &shapes[j], &nb.r);
                     let g = (pk.grad_i + pk.grad_j) * 0.5;
                     // Walls enter with their prescribed velocity.
                     sum += e.pair(
