@@ -13,29 +13,13 @@
 //! `cargo bench --bench passes`.
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use esph::bench::{bench_config, bench_method, bench_pool, bench_scene};
-use esph::method::{Method, RunConfig, Simulation};
-use esph::scene::{Scene, dam_break};
+use esph::bench::{
+    BenchMethod, bench_config, bench_delta_plus, bench_method, bench_pool, bench_scene,
+};
+use esph::method::{RunConfig, Simulation};
 use esph::smoothing::Stretch;
 use std::hint::black_box;
 use std::time::Duration;
-
-/// δ⁺-SPH as `studies/methods.toml` defines `delta_plus_sph` (its step rule aside: the bench
-/// steps at the fixed `Δt` of [`bench_config`]).
-const DELTA_PLUS_SPH: &str = r#"
-method = "sph"
-density = { kind = "continuity", kernel = "wendland_c2" }
-eos = { kind = "tait", clamp_negative = true, sound = { c0 = 62.6 } }
-pressure = { form = "monaghan1992", kernel = "wendland_c2" }
-viscosity = { kind = "monaghan1992", alpha = 0.1 }
-density_diffusion = { kind = "antuono2010", delta = 0.1 }
-shifting = { kind = "sun2017" }
-"#;
-
-/// The bench's dam break with support `3Δx` (what the Wendland C2 entries use).
-fn scene_support_3dx(dx: f64) -> Scene<2> {
-    dam_break::<2>(1.0, 2.0, 4.0, 3.0, dx, 3.0 * dx, 4, 1000.0, 9.81)
-}
 
 /// Steps a benchmark runs from the settled state before it starts again.
 const SPAN: u64 = 1000;
@@ -46,7 +30,8 @@ fn passes(c: &mut Criterion) {
         gain: 100.0,
         a_max: 1.8,
     };
-    let delta_plus: Method = toml::from_str(DELTA_PLUS_SPH).expect("δ⁺-SPH spec");
+    let delta_plus = bench_delta_plus(None);
+    let support_3dx = BenchMethod::DeltaPlusSph.scene(dx);
     let uncached = RunConfig {
         cache_pair_kernels: false,
         ..bench_config()
@@ -62,13 +47,13 @@ fn passes(c: &mut Criterion) {
         (
             "delta_plus_sph",
             delta_plus,
-            scene_support_3dx(dx),
+            support_3dx.clone(),
             bench_config(),
         ),
         (
             "delta_plus_sph_uncached",
             delta_plus,
-            scene_support_3dx(dx),
+            support_3dx.clone(),
             uncached,
         ),
     ];

@@ -14,7 +14,7 @@
 //!   studies' reports from the case cache alone (every case must be there), then rewrites the
 //!   summary and the index without running;
 //! - `esph bench [--steps N] [--threads 1,2] [--gain G] [--a-max A] [--dx DX] [--repeat N]
-//!   [--snapshots N --out DIR]` runs the dam-break throughput benchmark of issue 4
+//!   [--methods sph,esph,asph,delta_plus_sph,esph_delta_plus] [--snapshots N --out DIR]` runs the dam-break throughput benchmark of issue 4
 //!   ([`crate::bench`]) and optionally writes VTK frames;
 //! - `esph baseline diff [id…] [--profile P] [--reports DIR]` compares reports with
 //!   `tests/baselines/<id>.<P>.csv` (see [`crate::study::baseline`]); without ids, every study
@@ -96,7 +96,8 @@ pub enum Command {
     /// List every study: id, question, estimated runtime per profile.
     List,
     /// Throughput benchmark: the 2D dam-break block of issue 4 (SPH, eSPH and ASPH, per thread
-    /// count), printed as a markdown table with a per-pass breakdown.
+    /// count, then δ⁺-SPH and eSPH on its terms), printed as a markdown table with a per-pass
+    /// breakdown.
     Bench {
         /// Steps per run.
         #[arg(long, default_value_t = 3000)]
@@ -116,8 +117,13 @@ pub enum Command {
         /// Runs per (method, threads); the fastest is reported.
         #[arg(long, default_value_t = 1)]
         repeat: usize,
-        /// Methods to run, comma separated (the fixed scene only).
-        #[arg(long, value_delimiter = ',', default_value = "sph,esph,asph")]
+        /// Methods to run, comma separated (the fixed scene only): sph, esph, asph,
+        /// delta_plus_sph, esph_delta_plus.
+        #[arg(
+            long,
+            value_delimiter = ',',
+            default_value = "sph,esph,asph,delta_plus_sph,esph_delta_plus"
+        )]
         methods: Vec<crate::bench::BenchMethod>,
         /// Instead of the fixed scene, the size-scaling table: the dam break at these fluid
         /// particle counts (comma separated, e.g. `2000,50000,500000`; `Δx = sqrt(2/N)`,

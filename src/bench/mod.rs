@@ -1,6 +1,9 @@
 //! The dam-break throughput benchmark of issue 4: a water column 1 wide × 2 high in a tank
 //! 4 wide, `Δx = 0.03` (2 211 fluid particles), support `2Δx`, Tait `c₀ = 62.6 m/s`, fixed
-//! `Δt = 1.8e-4`, 3000 steps, SPH, eSPH and ASPH, 1 and 2 threads.
+//! `Δt = 1.8e-4`, 3000 steps, SPH, eSPH and ASPH, 1 and 2 threads; and the modern baseline
+//! δ⁺-SPH (Sun et al. 2017, `delta_plus_sph` of `studies/methods.toml`: Wendland C2 at `3Δx`,
+//! continuity density with Antuono's diffusion, shifting) with eSPH on the same terms, whose
+//! passes share the pair-kernel cache (the issue-4 rows share no kernel).
 //!
 //! Reported per run: fluid particle-steps per second of wall time (and per CPU-second: on a
 //! shared machine wall time includes waiting for a core), pair evaluations per second (one pair =
@@ -18,7 +21,8 @@
 //! The same scene at several sizes (`esph bench --sizes`) is [`scaling`].
 //!
 //! Entry points: [`BenchConfig`], [`run_dam_break_bench`], [`BenchTable`] (prints as
-//! markdown), [`bench_scene`], [`bench_method`], [`bench_asph`].
+//! markdown), [`BenchMethod`] (each row's method and scene), [`bench_scene`],
+//! [`bench_method`], [`bench_asph`], [`bench_delta_plus`].
 
 pub mod scaling;
 
@@ -54,7 +58,7 @@ pub struct BenchConfig {
     pub methods: Vec<BenchMethod>,
 }
 
-/// One of the bench's three methods.
+/// One of the bench's methods (a row of its table).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum BenchMethod {
     /// [`bench_method`] without a stretch.
@@ -63,11 +67,34 @@ pub enum BenchMethod {
     Esph,
     /// [`bench_asph`] at the configured cap.
     Asph,
+    /// [`bench_delta_plus`] without a stretch, support `3Δx`.
+    #[value(name = "delta_plus_sph")]
+    DeltaPlusSph,
+    /// [`bench_delta_plus`] with the configured gain and cap, support `3Δx`.
+    #[value(name = "esph_delta_plus")]
+    EsphDeltaPlus,
 }
 
 impl BenchMethod {
-    /// All three, in the table's order.
-    pub const ALL: [BenchMethod; 3] = [BenchMethod::Sph, BenchMethod::Esph, BenchMethod::Asph];
+    /// All of them, in the table's order.
+    pub const ALL: [BenchMethod; 5] = [
+        BenchMethod::Sph,
+        BenchMethod::Esph,
+        BenchMethod::Asph,
+        BenchMethod::DeltaPlusSph,
+        BenchMethod::EsphDeltaPlus,
+    ];
+
+    /// The row's label (the `studies/methods.toml` id where the row is one of its entries).
+    pub fn label(self) -> &'static str {
+        match self {
+            BenchMethod::Sph => "sph",
+            BenchMethod::Esph => "esph",
+            BenchMethod::Asph => "asph",
+            BenchMethod::DeltaPlusSph => "delta_plus_sph",
+            BenchMethod::EsphDeltaPlus => "esph_delta_plus",
+        }
+    }
 
     /// The method spec under `config`.
     pub fn method(self, config: &BenchConfig) -> Method {
@@ -79,7 +106,23 @@ impl BenchMethod {
             BenchMethod::Sph => bench_method(None),
             BenchMethod::Esph => bench_method(Some(stretch)),
             BenchMethod::Asph => bench_asph(config.a_max),
+            BenchMethod::DeltaPlusSph => bench_delta_plus(None),
+            BenchMethod::EsphDeltaPlus => bench_delta_plus(Some(stretch)),
         }
+    }
+
+    /// The kernel support in lattice spacings: `2Δx` for the issue-4 rows, `3Δx` for the
+    /// Wendland C2 rows (what their `studies/methods.toml` entries use).
+    pub fn support_over_dx(self) -> f64 {
+        match self {
+            BenchMethod::Sph | BenchMethod::Esph | BenchMethod::Asph => 2.0,
+            BenchMethod::DeltaPlusSph | BenchMethod::EsphDeltaPlus => 3.0,
+        }
+    }
+
+    /// The dam-break scene at spacing `dx` with this row's support.
+    pub fn scene(self, dx: f64) -> Scene<2> {
+        bench_scene_with_support(dx, self.support_over_dx())
     }
 }
 
@@ -100,7 +143,15 @@ impl Default for BenchConfig {
 /// The dam-break scene at spacing `dx` (support `2Δx`, 4 wall layers: eSPH kernels reach
 /// `a_max·h = 3.6Δx`, `ρ₀ = 1000`).
 pub fn bench_scene(dx: f64) -> Scene<2> {
-    dam_break::<2>(1.0, 2.0, 4.0, 3.0, dx, 2.0 * dx, 4, 1000.0, 9.81)
+    bench_scene_with_support(dx, 2.0)
+}
+
+/// [`bench_scene`] with support `support_over_dx·Δx` and `⌈1.8·support_over_dx⌉` wall layers
+/// (what a kernel stretched to the default cap reaches: 4 at `2Δx`, 6 at `3Δx`).
+pub fn bench_scene_with_support(dx: f64, support_over_dx: f64) -> Scene<2> {
+    let layers = (1.8 * support_over_dx - 1e-9).ceil() as usize;
+    let h = support_over_dx * dx;
+    dam_break::<2>(1.0, 2.0, 4.0, 3.0, dx, h, layers, 1000.0, 9.81)
 }
 
 /// The bench's SPH terms: poly6 summation density, Tait `c₀ = 62.6`, momentum-conserving
@@ -142,6 +193,32 @@ pub fn bench_asph(a_max: f64) -> Method {
     ))
 }
 
+/// δ⁺-SPH as `studies/methods.toml` defines `delta_plus_sph` (Sun et al. 2017: Wendland C2,
+/// continuity density with Antuono 2010's diffusion δ = 0.1, Sun 2017 shifting, Tait with the
+/// bench's `c₀ = 62.6`, Monaghan artificial viscosity `α = 0.1`), stepping at the bench's fixed
+/// `Δt` instead of the entry's adaptive rule; with a stretch, eSPH on the same terms
+/// (average rule, metric viscosity, as `esph_delta_plus`). Run it on a scene with support `3Δx`
+/// ([`BenchMethod::scene`]).
+pub fn bench_delta_plus(esph: Option<Stretch>) -> Method {
+    const DELTA_PLUS_SPH: &str = r#"
+method = "sph"
+density = { kind = "continuity", kernel = "wendland_c2" }
+eos = { kind = "tait", clamp_negative = true, sound = { c0 = 62.6 } }
+pressure = { form = "monaghan1992", kernel = "wendland_c2" }
+viscosity = { kind = "monaghan1992", alpha = 0.1 }
+density_diffusion = { kind = "antuono2010", delta = 0.1 }
+shifting = { kind = "sun2017" }
+"#;
+    let Method::Sph(terms) = toml::from_str(DELTA_PLUS_SPH).expect("the δ⁺-SPH spec parses")
+    else {
+        unreachable!("the spec says method = \"sph\"")
+    };
+    match esph {
+        None => Method::Sph(terms),
+        Some(s) => Method::Esph(EsphTerms::from_sph(terms, s)),
+    }
+}
+
 /// The bench's run parameters: fixed `Δt = 1.8e-4`, free-slip walls, symplectic Euler.
 pub fn bench_config() -> RunConfig {
     bench_config_at(REFERENCE_DX)
@@ -165,7 +242,7 @@ pub fn bench_config_at(dx: f64) -> RunConfig {
 /// One measured run.
 #[derive(Clone, Debug)]
 pub struct BenchRow {
-    /// `"sph"`, `"esph"` or `"asph"`.
+    /// [`BenchMethod::label`].
     pub method: &'static str,
     /// Rayon threads.
     pub threads: usize,
@@ -238,9 +315,10 @@ pub fn bench_pool(threads: usize) -> rayon::ThreadPool {
 }
 
 /// Runs one (method, threads) case.
-pub fn run_case(method: Method, threads: usize, config: &BenchConfig) -> BenchRow {
+pub fn run_case(row: BenchMethod, threads: usize, config: &BenchConfig) -> BenchRow {
+    let method = row.method(config);
     bench_pool(threads).install(|| {
-        let scene = bench_scene(config.dx);
+        let scene = row.scene(config.dx);
         let mut sim =
             Simulation::new(method, scene, bench_config_at(config.dx)).expect("bench solver");
         let fluid = sim.particles().n_fluid();
@@ -264,7 +342,7 @@ pub fn run_case(method: Method, threads: usize, config: &BenchConfig) -> BenchRo
         };
         let n = steps.max(1) as f64;
         BenchRow {
-            method: method.name(),
+            method: row.label(),
             threads,
             fluid,
             particles,
@@ -321,17 +399,17 @@ pub fn write_dam_break_snapshots(
     Ok(written)
 }
 
-/// Runs the configured methods (SPH, eSPH and ASPH by default) at every thread count (the
-/// fastest of `repeat` runs each), in the table's order SPH, eSPH, ASPH.
+/// Runs the configured methods (all of [`BenchMethod::ALL`] by default) at every thread count
+/// (the fastest of `repeat` runs each), in the table's order.
 pub fn run_dam_break_bench(config: &BenchConfig) -> BenchTable {
     let mut rows = Vec::new();
     let chosen = BenchMethod::ALL
         .into_iter()
         .filter(|m| config.methods.contains(m));
-    for method in chosen.map(|m| m.method(config)) {
+    for row in chosen {
         for &threads in &config.threads {
             let best = (0..config.repeat.max(1))
-                .map(|_| run_case(method, threads, config))
+                .map(|_| run_case(row, threads, config))
                 .min_by(|a, b| a.seconds.total_cmp(&b.seconds))
                 .expect("at least one run");
             rows.push(best);

@@ -111,7 +111,7 @@ pub fn run_scaling_bench(config: &ScalingConfig) -> ScalingTable {
             repeat: config.repeat,
             methods: vec![super::BenchMethod::Sph, super::BenchMethod::Esph],
         };
-        for method in bench.methods.iter().map(|m| m.method(&bench)) {
+        for &method in &bench.methods {
             for &threads in &config.threads {
                 let row = (0..config.repeat.max(1))
                     .map(|_| run_case(method, threads, &bench))
