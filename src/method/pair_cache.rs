@@ -11,6 +11,10 @@
 //! so the numbers are bit-identical: the readers keep their summation order (list order)
 //! and read exactly the `PairKernel` they computed before.
 //!
+//! With summation density the fill also sums `ρ_i = m_i W(0) + Σ_j m_j w_ij` as it goes
+//! ([`PairCache::density_sum`]), in the density pass's order (the self term, then list
+//! order), so that pass does not read the lists and the cache again.
+//!
 //! It is on ([`PairCache::wanted`]) when the density and pressure kernels are one kernel
 //! and a second pass reads it (summation density, the renormalisation, continuity's kick,
 //! EDAC, ASPH's velocity gradient); otherwise every pass evaluates its own kernel as before. Entry points:
@@ -29,6 +33,8 @@ use rayon::prelude::*;
 #[derive(Clone, Debug, Default)]
 pub struct PairCache<const D: usize> {
     chunks: Vec<Vec<PairKernel<D>>>,
+    /// Per fluid particle, the summation density of the last fill that asked for it.
+    sums: Vec<f64>,
     /// Query particles covered (the fluid); 0 until filled (off).
     n: usize,
 }
@@ -42,7 +48,9 @@ impl<const D: usize> PairCache<D> {
     }
 
     /// Evaluates `kernel` under `rule` for every entry of the first `n_fluid` query
-    /// particles of `lists` (a rayon task per chunk, each writing its own chunk).
+    /// particles of `lists` (a rayon task per chunk, each writing its own chunk). With
+    /// `summation = Some(m)` it also sums each particle's density `m_i W(0) + Σ_j m_j w_ij`
+    /// (masses `m`; [`Self::density_sum`]).
     pub fn fill<S: SolverShape<D>, K: Kernel<D>>(
         &mut self,
         lists: &NeighbourLists<D>,
@@ -50,26 +58,46 @@ impl<const D: usize> PairCache<D> {
         rule: PairRule,
         kernel: &K,
         n_fluid: usize,
+        summation: Option<&[f64]>,
     ) {
         let chunks = n_fluid.div_ceil(CHUNK);
         self.n = n_fluid;
         self.chunks.resize_with(chunks, Vec::new);
+        let w0 = kernel.value(0.0);
+        // One slot per fluid particle (unused without summation).
+        self.sums.resize(n_fluid, 0.0);
         self.chunks
             .par_iter_mut()
             .zip(lists.chunks[..chunks].par_iter())
+            .zip(self.sums.par_chunks_mut(CHUNK))
             .enumerate()
-            .for_each(|(c, (out, list))| {
+            .for_each(|(c, ((out, list), sums))| {
                 out.clear();
-                let rows = list.offsets.len() - 1;
-                for k in 0..rows.min(n_fluid - c * CHUNK) {
-                    let si = &shapes[c * CHUNK + k];
+                // `sums` has one slot per fluid particle of the chunk.
+                for (k, density) in sums.iter_mut().enumerate() {
+                    let i = c * CHUNK + k;
+                    let si = &shapes[i];
+                    let start = out.len();
                     out.extend(
                         list.of(k)
                             .iter()
                             .map(|nb| S::pair(rule, kernel, si, &shapes[nb.j as usize], &nb.r)),
                     );
+                    if let Some(m) = summation {
+                        let mut sum = m[i] * w0;
+                        for (nb, pk) in list.of(k).iter().zip(&out[start..]) {
+                            sum += m[nb.j as usize] * pk.w;
+                        }
+                        *density = sum;
+                    }
                 }
             });
+    }
+
+    /// Fluid particle `i`'s summation density from the last fill that asked for it.
+    #[inline]
+    pub fn density_sum(&self, i: usize) -> f64 {
+        self.sums[i]
     }
 
     /// The kernels of fluid particle `i`'s entries, in list order (empty when off or when
@@ -100,6 +128,7 @@ impl<const D: usize> PairCache<D> {
             .iter()
             .map(|c| c.capacity() * std::mem::size_of::<PairKernel<D>>())
             .sum::<usize>()
+            + self.sums.capacity() * std::mem::size_of::<f64>()
             + self.chunks.capacity() * std::mem::size_of::<Vec<PairKernel<D>>>()
     }
 }

@@ -9,7 +9,8 @@
 //!    with `r_ij` stored once and reused by every pass; then, when the density and pressure
 //!    kernels are one and a second pass reads it, each entry's pair kernel, evaluated once
 //!    for the density, renormalisation, force, kick, EDAC and ASPH passes
-//!    ([`super::pair_cache`]; bit-identical to evaluating it in each);
+//!    ([`super::pair_cache`]; bit-identical to evaluating it in each), which with summation
+//!    density also sums `ρ_i` as it goes (so that sum is timed here, not under density);
 //! 3. **density**: summation `ρ_i = m_i w(0) + Σ_j m_j w_ij` (or the continuity value), EOS;
 //! 4. **walls**: Adami 2012 extrapolated `p_w`, `ρ_w`, `ṽ_w`; probes by Shepard interpolation;
 //!    then, only with Antuono density diffusion or shifting, **renormalisation**: `L_i`,
@@ -955,9 +956,11 @@ impl<const D: usize, S: SolverShape<D>> Solver<D, S> {
         let offset = self.tensile.map_or(0.0, |t| t.offset());
         let eos_pressure = self.edac.is_none();
         // 2b. The pair kernels, when more than one pass reads them (timed with the neighbours).
+        let summation = !self.continuity;
         if self.cache_pairs {
+            let masses = summation.then_some(&self.particles.m[..]);
             self.pair_cache
-                .fill(&self.lists, &self.shapes, self.rule, kd, nf);
+                .fill(&self.lists, &self.shapes, self.rule, kd, nf, masses);
         }
         let t2b = Instant::now();
         self.times.neighbours += t2b - t2;
@@ -968,7 +971,6 @@ impl<const D: usize, S: SolverShape<D>> Solver<D, S> {
             let (lists, shapes, rule, k, eos) =
                 (&self.lists, &self.shapes, self.rule, kd, &self.eos);
             let (cache, cached_pairs) = (&self.pair_cache, self.cache_pairs);
-            let summation = !self.continuity;
             let w0 = k.value(0.0);
             rho[..nf]
                 .par_chunks_mut(CHUNK)
@@ -980,19 +982,15 @@ impl<const D: usize, S: SolverShape<D>> Solver<D, S> {
                     let chunk = &lists.chunks[c];
                     for kk in 0..rho_c.len() {
                         let i = c * CHUNK + kk;
-                        if summation {
+                        if summation && cached_pairs {
+                            // Summed by the cache's fill, in this order.
+                            rho_c[kk] = cache.density_sum(i);
+                        } else if summation {
                             let si = &shapes[i];
                             let mut sum = m[i] * w0;
-                            if cached_pairs {
-                                let cached = cache.in_chunk(lists, c, kk);
-                                for (nb, pk) in chunk.of(kk).iter().zip(cached) {
-                                    sum += m[nb.j as usize] * pk.w;
-                                }
-                            } else {
-                                for nb in chunk.of(kk) {
-                                    let j = nb.j as usize;
-                                    sum += m[j] * S::pair_value(rule, k, si, &shapes[j], &nb.r);
-                                }
+                            for nb in chunk.of(kk) {
+                                let j = nb.j as usize;
+                                sum += m[j] * S::pair_value(rule, k, si, &shapes[j], &nb.r);
                             }
                             rho_c[kk] = sum;
                         }
