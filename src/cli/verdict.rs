@@ -8,6 +8,11 @@
 //! groups left out too. Then the picks and the paired claim tests are evaluated and
 //! `<root>/reports/verdict-<profile>/` is written whole or not at all.
 //!
+//! It refuses to start (exit status 2, naming the files) when the checkout's source, specs,
+//! reference data or manifests differ from `HEAD`: the committed verdict records the
+//! revision it ran from ([`uncommitted_inputs`]; outside a git checkout it runs, as
+//! `unknown`).
+//!
 //! Exit status: 0 when the verdict was written, 1 when a study could not run or the files
 //! could not be written, 2 for bad input.
 //!
@@ -18,7 +23,7 @@ use crate::report::markdown::utc_now;
 use crate::studies;
 use crate::study::budget::Budget;
 use crate::study::cache::{CacheMode, build_id, cache_dir};
-use crate::study::runner::{RunError, RunOptions, git_revision, run_study};
+use crate::study::runner::{RunError, RunOptions, git_revision, run_study, uncommitted_inputs};
 use crate::study::validate::{RunRequest, validate_run};
 use crate::summary::verdict::{self, paired_only};
 use crate::summary::{SUMMARY_SPEC, StudyData, SummarySpec};
@@ -44,6 +49,17 @@ pub struct VerdictArgs {
 /// Runs the studies the picks need and writes `reports/verdict-<profile>/`.
 pub fn verdict(root: &Path, a: &VerdictArgs) -> ExitCode {
     let start = Instant::now();
+    // The verdict is committed as the outcome of one revision: refuse to compute it from
+    // inputs that no commit holds (its provenance would name a revision it did not run).
+    let dirty = uncommitted_inputs(root);
+    if !dirty.is_empty() {
+        eprintln!(
+            "error: {} has uncommitted changes to files the verdict depends on ({}): commit them first, so that the verdict's provenance names the revision it ran from",
+            root.display(),
+            dirty.join(", ")
+        );
+        return ExitCode::from(2);
+    }
     // The revision the runs start from (the tree may change while they run).
     let revision = git_revision(root);
     let threads = match thread_count(a.jobs, false) {

@@ -14,7 +14,7 @@
 //!
 //! Entry points: [`run_study`], [`run_cases`], [`assemble_study`], [`RunOptions`],
 //! [`StudyResult`], [`CasesRun`], [`RunError`],
-//! [`project_root`], [`git_revision`], [`write_atomically`].
+//! [`project_root`], [`git_revision`], [`uncommitted_inputs`], [`write_atomically`].
 
 use super::budget::{Budget, Estimate};
 use super::cache::{self, CacheMode, CaseKey, CaseOrigin, build_id, case_keys};
@@ -163,6 +163,27 @@ pub fn git_revision(dir: &Path) -> String {
         }
         _ => "unknown".into(),
     }
+}
+
+/// The files a result depends on (the solver's source, the specs, the reference data and the
+/// build's manifests) that differ from `HEAD` in `dir`'s git checkout, as `git status` names
+/// them; empty without git, outside a repository or on a clean tree. Reports are left out:
+/// they are what a run writes.
+pub fn uncommitted_inputs(dir: &Path) -> Vec<String> {
+    std::process::Command::new("git")
+        .args(["status", "--porcelain", "--untracked-files=no", "--"])
+        .args(["src", "studies", "reference", "Cargo.toml", "Cargo.lock"])
+        .current_dir(dir)
+        .output()
+        .ok()
+        .filter(|o| o.status.success())
+        .map(|o| {
+            String::from_utf8_lossy(&o.stdout)
+                .lines()
+                .filter_map(|l| l.get(3..).map(str::to_string))
+                .collect()
+        })
+        .unwrap_or_default()
 }
 
 /// Runs every case (or reuses its cached result, [`RunOptions::cache`]), summarises,

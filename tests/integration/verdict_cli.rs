@@ -139,3 +139,65 @@ fn esph_verdict_writes_small_files_that_the_summary_checks() {
     assert!(s.contains("differs from a re-evaluation"), "{s}");
     std::fs::remove_dir_all(p).unwrap();
 }
+
+/// A verdict records the revision it ran from, so it refuses to start from a checkout whose
+/// specs differ from `HEAD` (naming the file), and starts once they are committed.
+#[test]
+fn esph_verdict_refuses_uncommitted_specs() {
+    let p = scratch_project("verdict", "dirty");
+    let p: &Path = &p;
+    let git = |args: &[&str]| {
+        std::process::Command::new("git")
+            .args([
+                "-c",
+                "user.name=esph-test",
+                "-c",
+                "user.email=esph-test@localhost",
+            ])
+            .args(args)
+            .current_dir(p)
+            .output()
+    };
+    if !git(&["init", "-q"]).is_ok_and(|o| o.status.success()) {
+        println!("SKIPPED verdict dirty-tree test: no git");
+        return;
+    }
+    assert!(
+        git(&["add", "studies", "reference"])
+            .unwrap()
+            .status
+            .success()
+    );
+    assert!(
+        git(&["commit", "-q", "-m", "specs"])
+            .unwrap()
+            .status
+            .success()
+    );
+    let summary = p.join(SUMMARY_SPEC);
+    let t = read(&summary);
+    std::fs::write(&summary, format!("{t}\n# an uncommitted edit\n")).unwrap();
+    let o = esph(
+        p,
+        &["verdict", "--profile", "no-such-profile", "--jobs", "1"],
+    );
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("uncommitted changes") && err.contains("studies/summary.toml"),
+        "{err}"
+    );
+    // Committed, the same call gets past the check (and stops on the unknown profile).
+    assert!(
+        git(&["commit", "-q", "-am", "edit"])
+            .unwrap()
+            .status
+            .success()
+    );
+    let o = esph(
+        p,
+        &["verdict", "--profile", "no-such-profile", "--jobs", "1"],
+    );
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!err.contains("uncommitted changes"), "{err}");
+}
