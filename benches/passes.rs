@@ -14,7 +14,7 @@
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use esph::bench::{
-    BenchMethod, bench_config, bench_delta_plus, bench_method, bench_pool, bench_scene,
+    BenchConfig, BenchMethod, bench_config, bench_delta_plus, bench_method, bench_pool, bench_scene,
 };
 use esph::method::{RunConfig, Simulation};
 use esph::smoothing::Stretch;
@@ -31,7 +31,7 @@ fn passes(c: &mut Criterion) {
         a_max: 1.8,
     };
     let delta_plus = bench_delta_plus(None);
-    let support_3dx = BenchMethod::DeltaPlusSph.scene(dx);
+    let support_3dx = BenchMethod::DeltaPlusSph.scene(&BenchConfig::default());
     let uncached = RunConfig {
         cache_pair_kernels: false,
         ..bench_config()

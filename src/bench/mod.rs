@@ -120,9 +120,10 @@ impl BenchMethod {
         }
     }
 
-    /// The dam-break scene at spacing `dx` with this row's support.
-    pub fn scene(self, dx: f64) -> Scene<2> {
-        bench_scene_with_support(dx, self.support_over_dx())
+    /// The dam-break scene at `config`'s spacing with this row's support, its walls as thick
+    /// as `config`'s cap lets a kernel reach.
+    pub fn scene(self, config: &BenchConfig) -> Scene<2> {
+        bench_scene_with_support(config.dx, self.support_over_dx(), config.a_max)
     }
 }
 
@@ -143,13 +144,14 @@ impl Default for BenchConfig {
 /// The dam-break scene at spacing `dx` (support `2Δx`, 4 wall layers: eSPH kernels reach
 /// `a_max·h = 3.6Δx`, `ρ₀ = 1000`).
 pub fn bench_scene(dx: f64) -> Scene<2> {
-    bench_scene_with_support(dx, 2.0)
+    bench_scene_with_support(dx, 2.0, 1.8)
 }
 
-/// [`bench_scene`] with support `support_over_dx·Δx` and `⌈1.8·support_over_dx⌉` wall layers
-/// (what a kernel stretched to the default cap reaches: 4 at `2Δx`, 6 at `3Δx`).
-pub fn bench_scene_with_support(dx: f64, support_over_dx: f64) -> Scene<2> {
-    let layers = (1.8 * support_over_dx - 1e-9).ceil() as usize;
+/// [`bench_scene`] with support `support_over_dx·Δx` and `⌈a_max·support_over_dx⌉` wall
+/// layers (what a kernel stretched to the cap `a_max` reaches: 4 at `2Δx` and 6 at `3Δx` for
+/// the default 1.8).
+pub fn bench_scene_with_support(dx: f64, support_over_dx: f64, a_max: f64) -> Scene<2> {
+    let layers = (a_max.max(1.0) * support_over_dx - 1e-9).ceil() as usize;
     let h = support_over_dx * dx;
     dam_break::<2>(1.0, 2.0, 4.0, 3.0, dx, h, layers, 1000.0, 9.81)
 }
@@ -318,7 +320,7 @@ pub fn bench_pool(threads: usize) -> rayon::ThreadPool {
 pub fn run_case(row: BenchMethod, threads: usize, config: &BenchConfig) -> BenchRow {
     let method = row.method(config);
     bench_pool(threads).install(|| {
-        let scene = row.scene(config.dx);
+        let scene = row.scene(config);
         let mut sim =
             Simulation::new(method, scene, bench_config_at(config.dx)).expect("bench solver");
         let fluid = sim.particles().n_fluid();
