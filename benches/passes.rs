@@ -13,11 +13,8 @@
 //! `cargo bench --bench passes`.
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use esph::bench::{
-    BenchConfig, BenchMethod, bench_config, bench_delta_plus, bench_method, bench_pool, bench_scene,
-};
+use esph::bench::{BenchConfig, BenchMethod, bench_config, bench_pool};
 use esph::method::{RunConfig, Simulation};
-use esph::smoothing::Stretch;
 use std::hint::black_box;
 use std::time::Duration;
 
@@ -25,35 +22,31 @@ use std::time::Duration;
 const SPAN: u64 = 1000;
 
 fn passes(c: &mut Criterion) {
-    let dx = 0.03;
-    let stretch = Stretch {
-        gain: 100.0,
-        a_max: 1.8,
-    };
-    let delta_plus = bench_delta_plus(None);
-    let support_3dx = BenchMethod::DeltaPlusSph.scene(&BenchConfig::default());
+    // The bench's rows at its defaults (eSPH gain 100, a_max 1.8), each on its own scene.
+    let bench = BenchConfig::default();
+    let row = |r: BenchMethod| (r.method(&bench), r.scene(&bench));
     let uncached = RunConfig {
         cache_pair_kernels: false,
         ..bench_config()
     };
+    let (sph, esph, delta_plus) = (
+        row(BenchMethod::Sph),
+        row(BenchMethod::Esph),
+        row(BenchMethod::DeltaPlusSph),
+    );
     let cases = [
-        ("sph", bench_method(None), bench_scene(dx), bench_config()),
-        (
-            "esph",
-            bench_method(Some(stretch)),
-            bench_scene(dx),
-            bench_config(),
-        ),
+        ("sph", sph.0, sph.1, bench_config()),
+        ("esph", esph.0, esph.1, bench_config()),
         (
             "delta_plus_sph",
-            delta_plus,
-            support_3dx.clone(),
+            delta_plus.0,
+            delta_plus.1.clone(),
             bench_config(),
         ),
         (
             "delta_plus_sph_uncached",
-            delta_plus,
-            support_3dx.clone(),
+            delta_plus.0,
+            delta_plus.1,
             uncached,
         ),
     ];

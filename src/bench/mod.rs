@@ -373,15 +373,15 @@ pub fn write_dam_break_snapshots(
     frames: u64,
     dir: &std::path::Path,
 ) -> std::io::Result<Vec<(std::path::PathBuf, Outcome)>> {
-    let stretch = Stretch {
-        gain: config.gain,
-        a_max: config.a_max,
-    };
     let mut written = Vec::new();
-    for method in [bench_method(None), bench_method(Some(stretch))] {
-        let mut sim = Simulation::new(method, bench_scene(config.dx), bench_config_at(config.dx))
-            .map_err(std::io::Error::other)?;
-        let mut writer = crate::vtk::SnapshotWriter::new(dir, method.name())?;
+    for row in [BenchMethod::Sph, BenchMethod::Esph] {
+        let mut sim = Simulation::new(
+            row.method(config),
+            row.scene(config),
+            bench_config_at(config.dx),
+        )
+        .map_err(std::io::Error::other)?;
+        let mut writer = crate::vtk::SnapshotWriter::new(dir, row.label())?;
         writer.write(0.0, sim.particles())?;
         let every = (config.steps / frames.max(1)).max(1);
         let mut error = None;
