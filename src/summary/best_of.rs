@@ -29,6 +29,18 @@
 //! Holm-adjusted 95 % interval lies on the claim's side of the margin), not supported when its
 //! adjusted wrong-side p is, and inconclusive when neither (the interval straddles the margin).
 //!
+//! **Two estimators** ([`Estimator`], a test's `estimator` key). The log-ratio above
+//! (`geometric_mean`, the default) estimates exp E(ln(x_eSPH/x_SPH)); it is ill-conditioned
+//! when the per-seed values approach zero, since one small denominator moves the mean log by
+//! as much as the methods differ. `ratio_of_means` estimates θ = E(x_eSPH)/E(x_SPH) by
+//! x̄_eSPH/x̄_SPH with Fieller's interval (Fieller 1954, J. R. Stat. Soc. B 16:175): with
+//! D_r(θ) = x_eSPH,r − θ·x_SPH,r, the one-sided p-values at the margin θ₀ are the paired
+//! t-test of D_r(θ₀) (n − 1 degrees of freedom; with E(x_SPH) > 0, θ < θ₀ exactly when
+//! E(D(θ₀)) < 0), and the interval is the set of θ that test does not reject at 2.5 % on
+//! either side: the roots of (x̄_e − θx̄_s)² = t²·(V_ee − 2θV_es + θ²V_ss)/n. It is bounded
+//! only when x̄_s is clearly above zero (x̄_s² > t²·V_ss/n); otherwise the test cannot be
+//! judged.
+//!
 //! **The rival anisotropy.** A rule may also list `asph` candidates (as many as `sph`): ASPH
 //! (Owen et al. 1998, [`crate::method::asph`]) is chosen by eSPH's rule (step 1), SPH again at
 //! a cost no higher than the chosen ASPH's (step 2), and the claim tests judge that second
@@ -36,7 +48,7 @@
 //! ASPH column, which says whether a claim holds for anisotropy in general or for the
 //! velocity rule only.
 //!
-//! Entry points: [`PickSpec`], [`Pick::choose`], [`Pick::paired`], [`Paired`], [`Rival`],
+//! Entry points: [`PickSpec`], [`Pick::choose`], [`Pick::paired`], [`Paired`], [`Estimator`], [`Rival`],
 //! [`holm`], [`blocks`], [`write_csv`].
 
 use super::StudyData;
@@ -74,6 +86,28 @@ impl Rival {
         match self {
             Rival::Esph => "esph",
             Rival::Asph => "asph",
+        }
+    }
+}
+
+/// How a paired test turns the judge seeds' pairs into one ratio with its interval.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Estimator {
+    /// exp(mean of ln(x_eSPH,r / x_SPH,r)) with the Student-t interval of the log-ratios.
+    #[default]
+    GeometricMean,
+    /// mean x_eSPH / mean x_SPH with Fieller's interval: for metrics whose per-seed values
+    /// approach zero, where a log-ratio is ill-conditioned.
+    RatioOfMeans,
+}
+
+impl Estimator {
+    /// How a note names it.
+    pub fn describe(self) -> &'static str {
+        match self {
+            Estimator::GeometricMean => "geometric mean of the per-seed ratios",
+            Estimator::RatioOfMeans => "ratio of the seed means, Fieller's interval",
         }
     }
 }
@@ -242,9 +276,11 @@ pub struct Pick {
 /// A paired judgement of one metric on the `judge` seeds.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Paired {
+    /// How `ratio` and its interval were estimated.
+    pub estimator: Estimator,
     /// Number of seeds.
     pub n: usize,
-    /// exp(mean log-ratio): the geometric-mean ratio eSPH/SPH.
+    /// The ratio eSPH/SPH: exp(mean log-ratio), or the ratio of the means.
     pub ratio: f64,
     /// Lower end of its two-sided 95 % interval.
     pub lo: f64,
@@ -354,16 +390,19 @@ impl Pick {
     }
 
     /// Judges `metric` of the chosen (SPH, eSPH) pair on the `judge` seeds against
-    /// `rule target` (`<=` or `>=`). `Err` says why it cannot (a missing case, a value ≤ 0,
-    /// or a case that did not complete, whose description starts with `did not complete:`).
+    /// `rule target` (`<=` or `>=`) with `estimator`. `Err` says why it cannot (a missing
+    /// case, a value ≤ 0 for a log-ratio, an SPH mean not clearly above zero for a ratio of
+    /// means, or a case that did not complete, whose description starts with
+    /// `did not complete:`).
     pub fn paired(
         &self,
         d: &StudyData,
         metric: &str,
         rule: Rule,
         target: f64,
+        estimator: Estimator,
     ) -> Result<Paired, String> {
-        self.paired_for(Rival::Esph, d, metric, rule, target)
+        self.paired_for(Rival::Esph, d, metric, rule, target, estimator)
     }
 
     /// [`Self::paired`] for `rival`'s pair (ASPH: rival/SPH ratios).
@@ -374,6 +413,7 @@ impl Pick {
         metric: &str,
         rule: Rule,
         target: f64,
+        estimator: Estimator,
     ) -> Result<Paired, String> {
         let (s, e) = match self.pair_for(rival) {
             Some(pair) => pair?,
@@ -405,35 +445,37 @@ impl Pick {
         if !incomplete.is_empty() {
             return Err(format!("did not complete: {}", incomplete.join("; ")));
         }
-        if let Some((r, vs, ve)) = seeds.iter().find(|(_, vs, ve)| !(*vs > 0.0 && *ve > 0.0)) {
-            return Err(format!(
-                "`{metric}` at {}={r} is SPH {} / {} {}: a log-ratio needs positive values",
-                self.spec.pair_by,
-                fmt_sig(*vs, 3),
-                rival.label(),
-                fmt_sig(*ve, 3)
-            ));
-        }
-        let logs: Vec<f64> = seeds.iter().map(|(_, vs, ve)| (ve / vs).ln()).collect();
-        let n = logs.len();
-        let m = mean(&logs);
-        let sd = (logs.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1) as f64).sqrt();
-        let se = sd / (n as f64).sqrt();
-        let t = StudentsT::new(0.0, 1.0, (n - 1) as f64).map_err(|e| e.to_string())?;
-        let q = t.inverse_cdf(0.975);
-        let z = (m - target.ln()) / se;
-        // With s = 0 (identical seeds) z is ±∞ or NaN; the cdf maps ±∞ to 1 and 0.
-        let below = if z.is_nan() { 0.5 } else { t.cdf(z) };
+        let t = StudentsT::new(0.0, 1.0, (seeds.len() - 1) as f64).map_err(|e| e.to_string())?;
+        let stats = match estimator {
+            Estimator::GeometricMean => {
+                if let Some((r, vs, ve)) =
+                    seeds.iter().find(|(_, vs, ve)| !(*vs > 0.0 && *ve > 0.0))
+                {
+                    return Err(format!(
+                        "`{metric}` at {}={r} is SPH {} / {} {}: a log-ratio needs positive values",
+                        self.spec.pair_by,
+                        fmt_sig(*vs, 3),
+                        rival.label(),
+                        fmt_sig(*ve, 3)
+                    ));
+                }
+                geometric_mean(&seeds, &t, target)
+            }
+            Estimator::RatioOfMeans => {
+                ratio_of_means(&seeds, &t, target).map_err(|e| format!("`{metric}`: {e}"))?
+            }
+        };
         let (p_claim, p_wrong) = match rule {
-            Rule::Le => (below, 1.0 - below),
-            Rule::Ge => (1.0 - below, below),
+            Rule::Le => (stats.below, 1.0 - stats.below),
+            Rule::Ge => (1.0 - stats.below, stats.below),
             r => return Err(format!("a paired test takes `<=` or `>=`, not `{r}`")),
         };
         Ok(Paired {
-            n,
-            ratio: m.exp(),
-            lo: (m - q * se).exp(),
-            hi: (m + q * se).exp(),
+            estimator,
+            n: seeds.len(),
+            ratio: stats.ratio,
+            lo: stats.lo,
+            hi: stats.hi,
             p_claim,
             p_wrong,
             seeds,
@@ -443,6 +485,86 @@ impl Pick {
     fn seeded(&self, selector: &str, seed: u64) -> String {
         format!("{selector};{}={seed}", self.spec.pair_by)
     }
+}
+
+/// A ratio, its two-sided 95 % interval, and the one-sided probability that a statistic at
+/// the margin lies below the observed one (the claim-side p of a `<=` test).
+struct RatioStats {
+    ratio: f64,
+    lo: f64,
+    hi: f64,
+    below: f64,
+}
+
+/// The t cdf at `z`; with a zero spread (identical seeds) z is ±∞ or NaN: ±∞ maps to 1 and
+/// 0, NaN to 0.5.
+fn cdf_or_half(t: &StudentsT, z: f64) -> f64 {
+    if z.is_nan() { 0.5 } else { t.cdf(z) }
+}
+
+/// Mean and sample standard deviation.
+fn mean_sd(v: &[f64]) -> (f64, f64) {
+    let m = mean(v);
+    let var = v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (v.len() - 1) as f64;
+    (m, var.sqrt())
+}
+
+/// exp(d̄) with exp(d̄ ± t·s/√n), d_r = ln(x_eSPH,r / x_SPH,r) (values checked positive).
+fn geometric_mean(seeds: &[(u64, f64, f64)], t: &StudentsT, target: f64) -> RatioStats {
+    let logs: Vec<f64> = seeds.iter().map(|(_, vs, ve)| (ve / vs).ln()).collect();
+    let (m, sd) = mean_sd(&logs);
+    let se = sd / (logs.len() as f64).sqrt();
+    let q = t.inverse_cdf(0.975);
+    RatioStats {
+        ratio: m.exp(),
+        lo: (m - q * se).exp(),
+        hi: (m + q * se).exp(),
+        below: cdf_or_half(t, (m - target.ln()) / se),
+    }
+}
+
+/// x̄_e/x̄_s with Fieller's interval; the p-value from the paired t-test of
+/// D_r = x_e,r − target·x_s,r. `Err` when x̄_s is not clearly above zero (the interval would be
+/// unbounded).
+fn ratio_of_means(
+    seeds: &[(u64, f64, f64)],
+    t: &StudentsT,
+    target: f64,
+) -> Result<RatioStats, String> {
+    let n = seeds.len() as f64;
+    let s: Vec<f64> = seeds.iter().map(|r| r.1).collect();
+    let e: Vec<f64> = seeds.iter().map(|r| r.2).collect();
+    let (ms, sds) = mean_sd(&s);
+    let (me, sde) = mean_sd(&e);
+    let cov = s
+        .iter()
+        .zip(&e)
+        .map(|(x, y)| (x - ms) * (y - me))
+        .sum::<f64>()
+        / (n - 1.0);
+    let q = t.inverse_cdf(0.975);
+    let q2n = q * q / n;
+    // (x̄_e − θx̄_s)² ≤ q²(V_ee − 2θV_es + θ²V_ss)/n  ⇔  aθ² − 2bθ + c ≤ 0.
+    let a = ms * ms - q2n * sds * sds;
+    let b = me * ms - q2n * cov;
+    let c = me * me - q2n * sde * sde;
+    if !(ms > 0.0 && a > 0.0) {
+        return Err(format!(
+            "the SPH mean {} is not clearly above zero (its 95 % half-width {}): Fieller's \
+             interval of the ratio of means is unbounded",
+            fmt_sig(ms, 3),
+            fmt_sig(q * sds / n.sqrt(), 3)
+        ));
+    }
+    let root = (b * b - a * c).max(0.0).sqrt();
+    let d: Vec<f64> = s.iter().zip(&e).map(|(x, y)| y - target * x).collect();
+    let (md, sdd) = mean_sd(&d);
+    Ok(RatioStats {
+        ratio: me / ms,
+        lo: (b - root) / a,
+        hi: (b + root) / a,
+        below: cdf_or_half(t, md / (sdd / n.sqrt())),
+    })
 }
 
 fn outcomes(d: &StudyData) -> CaseOutcomes {
@@ -813,7 +935,9 @@ mod tests {
             shared,
         );
         let p = Pick::choose(&spec(), Some(&d));
-        let r = p.paired(&d, "err", Rule::Le, 0.95).unwrap();
+        let r = p
+            .paired(&d, "err", Rule::Le, 0.95, Estimator::GeometricMean)
+            .unwrap();
         assert_eq!(r.n, 3);
         assert!((r.ratio - 0.8).abs() < 1e-12 && (r.hi - 0.8).abs() < 1e-12);
         assert!(r.p_claim < 1e-9 && r.p_wrong > 1.0 - 1e-9, "{r:?}");
@@ -830,7 +954,9 @@ mod tests {
                 m.value *= bump;
             }
         }
-        let r = p.paired(&d, "err", Rule::Le, 0.95).unwrap();
+        let r = p
+            .paired(&d, "err", Rule::Le, 0.95, Estimator::GeometricMean)
+            .unwrap();
         let half = 4.302652729911275 * 0.1 / 3f64.sqrt();
         assert!((r.ratio.ln() - 0.8f64.ln()).abs() < 1e-12);
         assert!((r.hi.ln() - (0.8f64.ln() + half)).abs() < 1e-9, "{r:?}");
@@ -839,16 +965,25 @@ mod tests {
         // side only is an error.
         let mut five = p.clone();
         five.spec.judge = vec![3, 4, 5, 6];
-        assert_eq!(five.paired(&d, "err", Rule::Le, 0.95).unwrap().n, 3);
+        assert_eq!(
+            five.paired(&d, "err", Rule::Le, 0.95, Estimator::GeometricMean)
+                .unwrap()
+                .n,
+            3
+        );
         let mut one_sided = d.clone();
         one_sided.metrics.retain(|m| m.case != "m=s1;seed=4");
-        let err = p.paired(&one_sided, "err", Rule::Le, 0.95).unwrap_err();
+        let err = p
+            .paired(&one_sided, "err", Rule::Le, 0.95, Estimator::GeometricMean)
+            .unwrap_err();
         assert!(
             err.contains("no metric `err` in cases `m=s1;seed=4`"),
             "{err}"
         );
         five.spec.judge = vec![3, 4, 8, 9];
-        let err = five.paired(&d, "err", Rule::Le, 0.95).unwrap_err();
+        let err = five
+            .paired(&d, "err", Rule::Le, 0.95, Estimator::GeometricMean)
+            .unwrap_err();
         assert!(err.contains("2 of the judge seeds"), "{err}");
         // A judge case that did not complete is reported, not averaged over.
         for m in &mut d.metrics {
@@ -856,8 +991,82 @@ mod tests {
                 m.value = 0.0;
             }
         }
-        let err = p.paired(&d, "err", Rule::Le, 0.95).unwrap_err();
+        let err = p
+            .paired(&d, "err", Rule::Le, 0.95, Estimator::GeometricMean)
+            .unwrap_err();
         assert!(err.starts_with("did not complete: m=e1;seed=5"), "{err}");
+    }
+
+    #[test]
+    fn the_ratio_of_means_interval_is_fiellers() {
+        // Proportional seeds: x̄_e/x̄_s is exactly 0.8 and Fieller's set shrinks to it.
+        let shared = |s: u64| 1.0 + 0.5 * (s as f64).sin();
+        let mut d = rows(
+            &[
+                ("s1", 0.10, 10.0, 1.0),
+                ("s2", 0.30, 10.0, 1.0),
+                ("e1", 0.08, 20.0, 1.4),
+                ("e2", 0.30, 20.0, 1.4),
+            ],
+            shared,
+        );
+        let p = Pick::choose(&spec(), Some(&d));
+        let ratio = |d: &StudyData| p.paired(d, "err", Rule::Le, 0.95, Estimator::RatioOfMeans);
+        let r = ratio(&d).unwrap();
+        assert_eq!(r.estimator, Estimator::RatioOfMeans);
+        assert!((r.ratio - 0.8).abs() < 1e-12, "{r:?}");
+        assert!(
+            (r.lo - 0.8).abs() < 1e-6 && (r.hi - 0.8).abs() < 1e-6,
+            "{r:?}"
+        );
+        // Unlike the log-ratio's, this p is not zero: D_r(0.95) = −0.15·x_s,r still carries the
+        // denominator's scatter; it is just below 2.5 %, as the interval's end at 0.8 says.
+        assert!(r.p_claim < ALPHA_ONE_SIDED, "{r:?}");
+        // Independent noise on eSPH: each end of the interval is where the paired t-test of
+        // D_r(θ) = x_e,r − θ·x_s,r sits exactly at t₀.₉₇₅,₂ = 4.3027 on its side.
+        for m in &mut d.metrics {
+            let bump = match m.case.as_str() {
+                "m=e1;seed=3" => 1.3,
+                "m=e1;seed=4" => 0.8,
+                _ => 1.0,
+            };
+            if m.name == "err" {
+                m.value *= bump;
+            }
+        }
+        let r = ratio(&d).unwrap();
+        let t_of = |theta: f64| {
+            let dr: Vec<f64> = r.seeds.iter().map(|(_, s, e)| e - theta * s).collect();
+            let (m, sd) = mean_sd(&dr);
+            m / (sd / 3f64.sqrt())
+        };
+        let q = 4.302652729911275;
+        assert!((t_of(r.lo) - q).abs() < 1e-9, "{}", t_of(r.lo));
+        assert!((t_of(r.hi) + q).abs() < 1e-9, "{}", t_of(r.hi));
+        let (es, ee): (f64, f64) = r
+            .seeds
+            .iter()
+            .fold((0.0, 0.0), |(a, b), (_, s, e)| (a + s, b + e));
+        assert!((r.ratio - ee / es).abs() < 1e-12);
+        // The claim-side p is the same t-test at the margin: below 2.5 % exactly when the
+        // whole interval lies below it.
+        assert_eq!(r.p_claim < ALPHA_ONE_SIDED, r.hi < 0.95, "{r:?}");
+        let r_ge = p
+            .paired(&d, "err", Rule::Ge, r.hi, Estimator::RatioOfMeans)
+            .unwrap();
+        assert!((r_ge.p_wrong - 0.025).abs() < 1e-9, "{r_ge:?}");
+        // An SPH mean that does not clear zero leaves the ratio unbounded: no judgement.
+        for m in &mut d.metrics {
+            if m.name == "err" && m.case.starts_with("m=s1;") {
+                m.value = match m.case.as_str() {
+                    "m=s1;seed=3" => 0.01,
+                    "m=s1;seed=4" => -0.008,
+                    _ => 0.0,
+                };
+            }
+        }
+        let err = ratio(&d).unwrap_err();
+        assert!(err.contains("not clearly above zero"), "{err}");
     }
 
     #[test]

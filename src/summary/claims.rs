@@ -23,6 +23,8 @@
 //! Student-t interval from the per-seed log-ratios, *supported* when the interval, after
 //! Holm's correction across every paired test of the summary, lies on the claim's side of the
 //! margin, *not supported* when it lies on the wrong side, *inconclusive* when it straddles it.
+//! A paired test's `estimator` may instead ask for the ratio of the seed means with Fieller's
+//! interval (`ratio_of_means`, [`Estimator`]), for a metric whose per-seed values approach zero.
 //!
 //! A claim is **not supported** as soon as one of its tests fails, **supported** when every
 //! test ran and passed, and **inconclusive** otherwise (no test ran, or some passed and others
@@ -31,7 +33,7 @@
 //! Entry points: [`ClaimSpec`], [`TestSpec`], [`evaluate`], [`ClaimResult`], [`Verdict`].
 
 use super::StudyData;
-use super::best_of::{ALPHA_ONE_SIDED, Paired, Pick, Rival, holm};
+use super::best_of::{ALPHA_ONE_SIDED, Estimator, Paired, Pick, Rival, holm};
 use crate::report::document::{Block, Cell, Table, Tone};
 use crate::report::fmt_sig;
 use crate::study::Metric;
@@ -102,6 +104,10 @@ pub struct TestSpec {
     /// with `<=` and `>=`.
     #[serde(default)]
     pub spread: Option<String>,
+    /// How a `paired` test estimates its ratio (`geometric_mean`, the default, or
+    /// `ratio_of_means`); only with `compare = "paired"`.
+    #[serde(default)]
+    pub estimator: Option<Estimator>,
 }
 
 /// One `[[claims]]` entry.
@@ -167,13 +173,19 @@ impl TestSpec {
             Compare::Ratio | Compare::Value if self.pick.is_some() => {
                 return e("pick", "only a `paired` test judges a pick");
             }
+            Compare::Ratio | Compare::Value if self.estimator.is_some() => {
+                return e(
+                    "estimator",
+                    "only a `paired` test takes an `estimator` (geometric_mean | ratio_of_means)",
+                );
+            }
             _ => {}
         }
         match (self.compare, self.aggregate) {
             (Compare::Paired, Some(_)) => {
                 return e(
                     "aggregate",
-                    "a paired test takes the mean log-ratio over its seeds: no `aggregate`",
+                    "a paired test combines its seeds by its `estimator`: no `aggregate`",
                 );
             }
             (Compare::Paired, None) => {
@@ -241,8 +253,12 @@ impl TestSpec {
             Compare::Ratio => format!("{agg}(`{}` @ esph) / {agg}(@ sph)", self.metric),
             Compare::Value => format!("{agg}(`{}`)", self.metric),
             Compare::Paired => format!(
-                "paired `{}` eSPH/SPH, pick `{}`",
+                "paired `{}` eSPH/SPH{}, pick `{}`",
                 self.metric,
+                match self.estimator.unwrap_or_default() {
+                    Estimator::GeometricMean => "",
+                    Estimator::RatioOfMeans => " (ratio of the seed means)",
+                },
                 self.pick.as_deref().unwrap_or_default()
             ),
         }
@@ -555,7 +571,8 @@ fn paired_stage(
         Ok((s, e)) => format!("SPH `{s}`, {} `{e}`", rival.label()),
         Err(e) => return Stage::Done(result(Verdict::Inconclusive, format!("pick `{id}`: {e}"))),
     };
-    match pick.paired_for(rival, d, &t.metric, t.rule, t.target) {
+    let estimator = t.estimator.unwrap_or_default();
+    match pick.paired_for(rival, d, &t.metric, t.rule, t.target, estimator) {
         Ok(p) => Stage::Pending(t.clone(), p, pair),
         Err(e) if e.starts_with("did not complete") => Stage::Done(match t.on_incomplete {
             OnIncomplete::Inconclusive => result(Verdict::Inconclusive, format!("{pair}: {e}")),
@@ -594,9 +611,24 @@ fn judge_paired(
     } else {
         ""
     };
+    let estimate = match p.estimator {
+        Estimator::GeometricMean => String::new(),
+        Estimator::RatioOfMeans => {
+            let mean = |f: fn(&(u64, f64, f64)) -> f64| {
+                p.seeds.iter().map(f).sum::<f64>() / p.seeds.len() as f64
+            };
+            format!(
+                ", {}: means SPH {}, {} {}",
+                p.estimator.describe(),
+                fmt_sig(mean(|r| r.1), 3),
+                rival.label(),
+                fmt_sig(mean(|r| r.2), 3)
+            )
+        }
+    };
     let note = format!(
-        "{}{}/SPH {} (95 % interval {}–{}) over {} judge seeds ({}); Holm-adjusted one-sided \
-         p {} for the claim's side, {} for the wrong side, family of {m}{flat}; {pair}",
+        "{}{}/SPH {} (95 % interval {}–{}{estimate}) over {} judge seeds ({}); Holm-adjusted \
+         one-sided p {} for the claim's side, {} for the wrong side, family of {m}{flat}; {pair}",
         if verdict == Verdict::Inconclusive {
             "the interval straddles the margin: "
         } else {
@@ -962,6 +994,7 @@ mod tests {
             why: "w".into(),
             on_incomplete: OnIncomplete::Fail,
             spread: None,
+            estimator: None,
         }
     }
 
@@ -1156,6 +1189,7 @@ mod tests {
             why: "w".into(),
             on_incomplete: OnIncomplete::Fail,
             spread: None,
+            estimator: None,
         };
         let alone = evaluate(&[claim(vec![test("err")])], &picks, &["s"], &d);
         let t = &alone[0].tests[0];
@@ -1218,6 +1252,26 @@ mod tests {
             Some(Verdict::NotSupported)
         );
         assert!(a.comparison_text().contains("ASPH/SPH"));
+        // The ratio of means names itself and its means; SPH's err is the same on every
+        // seed, so its mean is clearly above zero and the ratio is (0.08/0.1)·mean e^bump.
+        let means = TestSpec {
+            estimator: Some(Estimator::RatioOfMeans),
+            ..test("err")
+        };
+        let r = &evaluate(&[claim(vec![means.clone()])], &picks, &["s"], &d)[0].tests[0];
+        let expect = 0.8 * (f64::exp(0.05) + f64::exp(-0.05) + 1.0) / 3.0;
+        assert!((r.value - expect).abs() < 1e-12, "{}", r.note);
+        assert!(
+            r.note
+                .contains("ratio of the seed means, Fieller's interval: means SPH 0.1"),
+            "{}",
+            r.note
+        );
+        assert!(
+            means
+                .comparison_text()
+                .contains("(ratio of the seed means)")
+        );
     }
 
     #[test]
@@ -1235,5 +1289,8 @@ mod tests {
         t.rule = Rule::AbsLe;
         t.spread = Some("cost_rel_ci".into());
         assert_eq!(t.validate().unwrap_err().0, "spread");
+        let mut t = ratio_test("s", 1.0);
+        t.estimator = Some(Estimator::RatioOfMeans);
+        assert_eq!(t.validate().unwrap_err().0, "estimator");
     }
 }
