@@ -13,6 +13,8 @@
 //! energy fit can miss), `nu_ratio` = `ν_eff/ν` from the least-squares slope `s` of `ln(E/E₀)`
 //! against `t` over the samples (`ν_eff/ν = s/(2b)`) with its interval `nu_ratio_lo/hi`,
 //! `decay_rate_rel_err` = `|ν_eff/ν − 1|` (the relative error of the fitted decay rate),
+//! `nu_excess` = `ν_eff/ν − 1` signed (the dissipation beyond the physical viscosity's, in units
+//! of it: positive is numerical diffusion, negative a decay slower than the exact one),
 //! `l1_error` (time-averaged `Σ|v − v_exact| / Σ|v_exact|` at the particles), the a-priori
 //! lattice factor `lattice_factor` = `Λ(k)` of the viscous operator for the vortex's wave
 //! vector `k = 2π(1, 1)` ([`viscous::lattice_factor`]), and for eSPH the method note's
@@ -256,6 +258,7 @@ fn run(case: &Case, s: &Setup, progress: &Progress) -> Result<CaseOutput, CaseEr
     };
     out.metric("nu_ratio", r);
     out.metric("decay_rate_rel_err", (r - 1.0).abs());
+    out.metric("nu_excess", r - 1.0);
     out.metric("nu_ratio_lo", lo);
     out.metric("nu_ratio_hi", hi);
     let lattice = viscous::method_lattice_factor(

@@ -524,8 +524,8 @@ fn geometric_mean(seeds: &[(u64, f64, f64)], t: &StudentsT, target: f64) -> Rati
 }
 
 /// x̄_e/x̄_s with Fieller's interval; the p-value from the paired t-test of
-/// D_r = x_e,r − target·x_s,r. `Err` when x̄_s is not clearly above zero (the interval would be
-/// unbounded).
+/// D_r = x_e,r − target·x_s,r. `Err` when x̄_s ≤ 0 (a ratio to it says nothing about which
+/// side is smaller) or not clearly above zero (the interval would be unbounded).
 fn ratio_of_means(
     seeds: &[(u64, f64, f64)],
     t: &StudentsT,
@@ -548,7 +548,14 @@ fn ratio_of_means(
     let a = ms * ms - q2n * sds * sds;
     let b = me * ms - q2n * cov;
     let c = me * me - q2n * sde * sde;
-    if !(ms > 0.0 && a > 0.0) {
+    if ms.is_nan() || ms <= 0.0 {
+        return Err(format!(
+            "the SPH mean {} is not above zero: a ratio to it cannot say whether the other \
+             side is smaller",
+            fmt_sig(ms, 3)
+        ));
+    }
+    if a <= 0.0 {
         return Err(format!(
             "the SPH mean {} is not clearly above zero (its 95 % half-width {}): Fieller's \
              interval of the ratio of means is unbounded",
@@ -1067,6 +1074,13 @@ mod tests {
         }
         let err = ratio(&d).unwrap_err();
         assert!(err.contains("not clearly above zero"), "{err}");
+        for m in &mut d.metrics {
+            if m.name == "err" && m.case == "m=s1;seed=5" {
+                m.value = -0.01;
+            }
+        }
+        let err = ratio(&d).unwrap_err();
+        assert!(err.contains("is not above zero"), "{err}");
     }
 
     #[test]
