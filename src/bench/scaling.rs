@@ -15,12 +15,15 @@
 //! Reported per (size, method, threads): fluid and wall particles, steps, wall seconds,
 //! fluid particle-steps/s, pair evaluations/s, mean neighbours, nanoseconds per fluid
 //! particle-step and its ratio to the smallest size on the same method and thread count, the
-//! 2-thread speedup (2-thread rate over 1-thread rate), and solver heap bytes per particle.
+//! 2-thread speedup (2-thread rate over 1-thread rate), and solver heap bytes per particle;
+//! then, per pass, the nanoseconds per fluid particle-step and each pass's own 2-thread
+//! speedup, which says where the serial work is (issue 15, item 3).
 //!
 //! Entry points: [`ScalingConfig`], [`run_scaling_bench`], [`ScalingTable`] (prints as
 //! markdown).
 
 use super::{BenchConfig, BenchRow, run_case};
+use crate::method::PassTimes;
 use crate::smoothing::Stretch;
 use std::fmt;
 
@@ -184,6 +187,52 @@ impl fmt::Display for ScalingTable {
                 outcome
             )?;
         }
+        writeln!(f)?;
+        writeln!(
+            f,
+            "Time per fluid particle-step by pass (ns; on 2 threads, with the pass's own 2-thread speedup):"
+        )?;
+        writeln!(f)?;
+        let names: Vec<&str> = PassTimes::default().entries().iter().map(|e| e.0).collect();
+        writeln!(
+            f,
+            "| size | method | threads | {} | total |",
+            names.join(" | ")
+        )?;
+        writeln!(f, "|---|---|---|{}---|", "---|".repeat(names.len()))?;
+        let per_step = |r: &ScalingRow, d: std::time::Duration| {
+            d.as_secs_f64() * 1e9 / (r.row.fluid as f64 * r.row.steps.max(1) as f64)
+        };
+        for r in &self.rows {
+            let one = self.one_thread(r).filter(|_| r.row.threads > 1);
+            let cell = |mine: std::time::Duration, theirs: Option<std::time::Duration>| {
+                let ns = per_step(r, mine);
+                match (one, theirs) {
+                    (Some(o), Some(t)) if ns > 0.0 => {
+                        format!("{ns:.1} (×{:.2})", per_step(o, t) / ns)
+                    }
+                    _ => format!("{ns:.1}"),
+                }
+            };
+            let theirs = one.map(|o| o.row.times.entries());
+            let cells: Vec<String> = r
+                .row
+                .times
+                .entries()
+                .iter()
+                .enumerate()
+                .map(|(k, e)| cell(e.1, theirs.map(|t| t[k].1)))
+                .collect();
+            writeln!(
+                f,
+                "| {} | {} | {} | {} | {} |",
+                r.size,
+                r.row.method,
+                r.row.threads,
+                cells.join(" | "),
+                cell(r.row.times.total(), one.map(|o| o.row.times.total()))
+            )?;
+        }
         Ok(())
     }
 }
@@ -227,10 +276,22 @@ mod tests {
             );
         }
         let text = t.to_string();
-        assert_eq!(text.lines().count(), 2 + t.rows.len());
+        // The rate table, a blank line, the pass table's title, a blank line, its rows.
+        assert_eq!(
+            text.lines().count(),
+            2 + t.rows.len() + 3 + 2 + t.rows.len()
+        );
         assert!(
             text.contains("| 200 |") && text.contains("| 800 |"),
             "{text}"
         );
+        // Every 2-thread row's passes carry their speedup over the 1-thread row; the
+        // 1-thread rows' do not.
+        let passes: Vec<&str> = text.lines().skip(2 + t.rows.len() + 5).collect();
+        assert_eq!(passes.len(), t.rows.len());
+        for l in passes {
+            let two = l.split('|').nth(3).map(str::trim) == Some("2");
+            assert_eq!(l.contains("(×"), two, "{l}");
+        }
     }
 }
