@@ -208,7 +208,8 @@ impl fmt::Display for ScalingTable {
             let cell = |mine: std::time::Duration, theirs: Option<std::time::Duration>| {
                 let ns = per_step(r, mine);
                 match (one, theirs) {
-                    (Some(o), Some(t)) if ns > 0.0 => {
+                    // A pass that does not run (shapes for SPH) shows no speedup.
+                    (Some(o), Some(t)) if ns >= 0.05 => {
                         format!("{ns:.1} (×{:.2})", per_step(o, t) / ns)
                     }
                     _ => format!("{ns:.1}"),

@@ -32,7 +32,7 @@
 //! **Two estimators** ([`Estimator`], a test's `estimator` key). The log-ratio above
 //! (`geometric_mean`, the default) estimates exp E(ln(x_eSPH/x_SPH)); it is ill-conditioned
 //! when the per-seed values approach zero, since one small denominator moves the mean log by
-//! as much as the methods differ. `ratio_of_means` estimates θ = E(x_eSPH)/E(x_SPH) by
+//! as much as the methods differ, and undefined when they change sign. `ratio_of_means` estimates θ = E(x_eSPH)/E(x_SPH) by
 //! x̄_eSPH/x̄_SPH with Fieller's interval (Fieller 1954, J. R. Stat. Soc. B 16:175): with
 //! D_r(θ) = x_eSPH,r − θ·x_SPH,r, the one-sided p-values at the margin θ₀ are the paired
 //! t-test of D_r(θ₀) (n − 1 degrees of freedom; with E(x_SPH) > 0, θ < θ₀ exactly when
@@ -98,7 +98,8 @@ pub enum Estimator {
     #[default]
     GeometricMean,
     /// mean x_eSPH / mean x_SPH with Fieller's interval: for metrics whose per-seed values
-    /// approach zero, where a log-ratio is ill-conditioned.
+    /// approach zero or change sign, where a log-ratio is ill-conditioned or undefined (the
+    /// SPH mean must still be clearly above zero).
     RatioOfMeans,
 }
 
