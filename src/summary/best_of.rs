@@ -295,6 +295,14 @@ pub struct Paired {
     pub seeds: Vec<(u64, f64, f64)>,
 }
 
+impl Paired {
+    /// The seed means of the SPH and the rival side.
+    pub fn means(&self) -> (f64, f64) {
+        let side = |f: fn(&(u64, f64, f64)) -> f64| self.seeds.iter().map(f).collect::<Vec<_>>();
+        (mean(&side(|r| r.1)), mean(&side(|r| r.2)))
+    }
+}
+
 fn mean(v: &[f64]) -> f64 {
     v.iter().sum::<f64>() / v.len() as f64
 }
@@ -872,6 +880,29 @@ mod tests {
         }
     }
 
+    /// Two candidates per side with a seed noise both sides share: the chosen pair (s1, e1)
+    /// has eSPH at exactly 0.8 of SPH on every seed.
+    fn proportional_rows() -> StudyData {
+        rows(
+            &[
+                ("s1", 0.10, 10.0, 1.0),
+                ("s2", 0.30, 10.0, 1.0),
+                ("e1", 0.08, 20.0, 1.4),
+                ("e2", 0.30, 20.0, 1.4),
+            ],
+            |s| 1.0 + 0.5 * (s as f64).sin(),
+        )
+    }
+
+    /// Multiplies `err` of each listed case by its factor.
+    fn scale_err(d: &mut StudyData, factors: &[(&str, f64)]) {
+        for m in d.metrics.iter_mut().filter(|m| m.name == "err") {
+            if let Some((_, f)) = factors.iter().find(|(c, _)| *c == m.case) {
+                m.value *= f;
+            }
+        }
+    }
+
     #[test]
     fn the_rule_takes_the_best_stretching_esph_and_the_best_sph_that_costs_no_more() {
         // e1 is the most accurate but does not stretch; s2 is the most accurate SPH but
@@ -932,16 +963,7 @@ mod tests {
         // Seed noise shared by both sides cancels in the pairing: eSPH is 0.8 of SPH on
         // every judge seed, so the interval is exactly 0.8 and the claim (≤ 0.95) holds
         // with p = 0, however large the shared noise.
-        let shared = |s: u64| 1.0 + 0.5 * (s as f64).sin();
-        let d = rows(
-            &[
-                ("s1", 0.10, 10.0, 1.0),
-                ("s2", 0.30, 10.0, 1.0),
-                ("e1", 0.08, 20.0, 1.4),
-                ("e2", 0.30, 20.0, 1.4),
-            ],
-            shared,
-        );
+        let d = proportional_rows();
         let p = Pick::choose(&spec(), Some(&d));
         let r = p
             .paired(&d, "err", Rule::Le, 0.95, Estimator::GeometricMean)
@@ -952,16 +974,13 @@ mod tests {
         // Independent seed noise: d = ln 0.8 + {+0.1, −0.1, 0}: s = 0.1, the half-width is
         // t₀.₉₇₅,₂·0.1/√3 = 4.303·0.0577 = 0.248 in the log.
         let mut d = d;
-        for m in &mut d.metrics {
-            let bump = match m.case.as_str() {
-                "m=e1;seed=3" => 0.1f64.exp(),
-                "m=e1;seed=4" => (-0.1f64).exp(),
-                _ => 1.0,
-            };
-            if m.name == "err" {
-                m.value *= bump;
-            }
-        }
+        scale_err(
+            &mut d,
+            &[
+                ("m=e1;seed=3", 0.1f64.exp()),
+                ("m=e1;seed=4", (-0.1f64).exp()),
+            ],
+        );
         let r = p
             .paired(&d, "err", Rule::Le, 0.95, Estimator::GeometricMean)
             .unwrap();
@@ -1008,16 +1027,7 @@ mod tests {
     #[test]
     fn the_ratio_of_means_interval_is_fiellers() {
         // Proportional seeds: x̄_e/x̄_s is exactly 0.8 and Fieller's set shrinks to it.
-        let shared = |s: u64| 1.0 + 0.5 * (s as f64).sin();
-        let mut d = rows(
-            &[
-                ("s1", 0.10, 10.0, 1.0),
-                ("s2", 0.30, 10.0, 1.0),
-                ("e1", 0.08, 20.0, 1.4),
-                ("e2", 0.30, 20.0, 1.4),
-            ],
-            shared,
-        );
+        let mut d = proportional_rows();
         let p = Pick::choose(&spec(), Some(&d));
         let ratio = |d: &StudyData| p.paired(d, "err", Rule::Le, 0.95, Estimator::RatioOfMeans);
         let r = ratio(&d).unwrap();
@@ -1032,16 +1042,7 @@ mod tests {
         assert!(r.p_claim < ALPHA_ONE_SIDED, "{r:?}");
         // Independent noise on eSPH: each end of the interval is where the paired t-test of
         // D_r(θ) = x_e,r − θ·x_s,r sits exactly at t₀.₉₇₅,₂ = 4.3027 on its side.
-        for m in &mut d.metrics {
-            let bump = match m.case.as_str() {
-                "m=e1;seed=3" => 1.3,
-                "m=e1;seed=4" => 0.8,
-                _ => 1.0,
-            };
-            if m.name == "err" {
-                m.value *= bump;
-            }
-        }
+        scale_err(&mut d, &[("m=e1;seed=3", 1.3), ("m=e1;seed=4", 0.8)]);
         let r = ratio(&d).unwrap();
         let t_of = |theta: f64| {
             let dr: Vec<f64> = r.seeds.iter().map(|(_, s, e)| e - theta * s).collect();
@@ -1051,11 +1052,10 @@ mod tests {
         let q = 4.302652729911275;
         assert!((t_of(r.lo) - q).abs() < 1e-9, "{}", t_of(r.lo));
         assert!((t_of(r.hi) + q).abs() < 1e-9, "{}", t_of(r.hi));
-        let (es, ee): (f64, f64) = r
-            .seeds
-            .iter()
-            .fold((0.0, 0.0), |(a, b), (_, s, e)| (a + s, b + e));
-        assert!((r.ratio - ee / es).abs() < 1e-12);
+        let (ms, me) = r.means();
+        let sum = |f: fn(&(u64, f64, f64)) -> f64| r.seeds.iter().map(f).sum::<f64>();
+        assert!((ms - sum(|x| x.1) / 3.0).abs() < 1e-15 && (me - sum(|x| x.2) / 3.0).abs() < 1e-15);
+        assert!((r.ratio - me / ms).abs() < 1e-12);
         // The claim-side p is the same t-test at the margin: below 2.5 % exactly when the
         // whole interval lies below it.
         assert_eq!(r.p_claim < ALPHA_ONE_SIDED, r.hi < 0.95, "{r:?}");

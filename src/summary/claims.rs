@@ -614,15 +614,13 @@ fn judge_paired(
     let estimate = match p.estimator {
         Estimator::GeometricMean => String::new(),
         Estimator::RatioOfMeans => {
-            let mean = |f: fn(&(u64, f64, f64)) -> f64| {
-                p.seeds.iter().map(f).sum::<f64>() / p.seeds.len() as f64
-            };
+            let (sph, other) = p.means();
             format!(
                 ", {}: means SPH {}, {} {}",
                 p.estimator.describe(),
-                fmt_sig(mean(|r| r.1), 3),
+                fmt_sig(sph, 3),
                 rival.label(),
-                fmt_sig(mean(|r| r.2), 3)
+                fmt_sig(other, 3)
             )
         }
     };
