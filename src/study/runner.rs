@@ -426,13 +426,16 @@ fn write_report(
         }
     }
     bar.set_message("summarising");
-    let summary = study
+    let mut summary = study
         .summarise(&SummaryInput {
             spec,
             cases: &spec.cases,
             outputs: &outputs,
         })
         .map_err(RunError::Case)?;
+    // A figure none of whose groups ran (a profile's or `--set`'s selection, the verdict's
+    // best groups) would be empty axes: it is not written, nor listed.
+    summary.figures.retain(|f| !f.curves.is_empty());
     metrics.extend(summary.metrics.iter().cloned());
     let outcomes = CaseOutcomes::from_metrics(&metrics, study.outcome_metrics());
     let checks = evaluate(&spec.checks, &metrics, &outcomes);

@@ -81,6 +81,12 @@ fn esph_verdict_writes_small_files_that_the_summary_checks() {
         out.contains("colliding-columns: 64 cases (0 cached)"),
         "{out}"
     );
+    // The verdict runs only the best groups: the study's figures of the other groups (ν_eff/ν
+    // against nx of the unseeded lattices) have no curve and are neither written nor listed.
+    let tg = p.join("reports/verdict-full-runs/taylor-green");
+    assert!(tg.join("report.md").is_file());
+    assert!(!tg.join("fig_nu_vs_resolution_re100_jitter0p1.svg").exists());
+    assert!(!read(&tg.join("report.md")).contains("nu_vs_resolution"));
     let dir = p.join("reports/verdict-full");
     for f in [
         "claims.csv",
