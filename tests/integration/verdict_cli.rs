@@ -71,11 +71,11 @@ fn esph_verdict_writes_small_files_that_the_summary_checks() {
     assert_eq!(o.status.code(), Some(0), "{}", text(&o));
     let out = String::from_utf8_lossy(&o.stdout).into_owned();
     // Six candidates × 8 seeds (Taylor–Green: 10, the select seeds 1–2 and the judge seeds
-    // 9–16) × 2 groups where the rules list ASPH too; the colliding
+    // 9–16, at two Reynolds numbers) × 2 groups where the rules list ASPH too; the colliding
     // columns' groups are cut to their four SPH and eSPH candidates here (its ASPH rows then
     // read "no candidate"), which keeps this test's cost: the candidates' cases are what it
     // counts, not what they show.
-    assert!(out.contains("taylor-green: 120 cases (0 cached)"), "{out}");
+    assert!(out.contains("taylor-green: 240 cases (0 cached)"), "{out}");
     assert!(out.contains("dam-break: 96 cases (0 cached)"), "{out}");
     assert!(
         out.contains("colliding-columns: 64 cases (0 cached)"),
@@ -109,7 +109,7 @@ fn esph_verdict_writes_small_files_that_the_summary_checks() {
     );
     let again = esph(p, &["verdict", "--jobs", "1"]);
     assert!(
-        String::from_utf8_lossy(&again.stdout).contains("taylor-green: 120 cases (120 cached)"),
+        String::from_utf8_lossy(&again.stdout).contains("taylor-green: 240 cases (240 cached)"),
         "{}",
         text(&again)
     );
