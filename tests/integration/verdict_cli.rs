@@ -50,7 +50,9 @@ fn esph_verdict_writes_small_files_that_the_summary_checks() {
         "[profiles.full]\nestimated_runtime_s = 1200.0\n",
         "[profiles.full]\nestimated_runtime_s = 1200.0\n\
          sweep.best_coarse = { nx = [14], t_end = [0.2] }\n\
-         sweep.best_fine = { nx = [14], t_end = [0.2] }\n",
+         sweep.best_fine = { nx = [14], t_end = [0.2] }\n\
+         sweep.tuned_coarse = { nx = [14], t_end = [0.2] }\n\
+         sweep.tuned_fine = { nx = [14], t_end = [0.2] }\n",
     );
     edit(
         &p.join("studies/dam-break.toml"),
@@ -71,11 +73,11 @@ fn esph_verdict_writes_small_files_that_the_summary_checks() {
     assert_eq!(o.status.code(), Some(0), "{}", text(&o));
     let out = String::from_utf8_lossy(&o.stdout).into_owned();
     // Six candidates × 8 seeds (Taylor–Green: 10, the select seeds 1–2 and the judge seeds
-    // 9–16, at two Reynolds numbers) × 2 groups where the rules list ASPH too; the colliding
-    // columns' groups are cut to their four SPH and eSPH candidates here (its ASPH rows then
-    // read "no candidate"), which keeps this test's cost: the candidates' cases are what it
-    // counts, not what they show.
-    assert!(out.contains("taylor-green: 240 cases (0 cached)"), "{out}");
+    // 9–16 at two Reynolds numbers, or 17–24 in the tuned groups) × 2 groups where the rules
+    // list ASPH too; the colliding columns' groups are cut to their four SPH and eSPH
+    // candidates here (its ASPH rows then read "no candidate"), which keeps this test's cost:
+    // the candidates' cases are what it counts, not what they show.
+    assert!(out.contains("taylor-green: 360 cases (0 cached)"), "{out}");
     assert!(out.contains("dam-break: 96 cases (0 cached)"), "{out}");
     assert!(
         out.contains("colliding-columns: 64 cases (0 cached)"),
@@ -99,17 +101,20 @@ fn esph_verdict_writes_small_files_that_the_summary_checks() {
     }
     let prov = read(&dir.join("provenance.csv"));
     assert!(
-        prov.contains("set.taylor-green,\"sweep=best_coarse,best_fine\""),
+        prov.contains("set.taylor-green,\"sweep=best_coarse,best_fine,tuned_coarse,tuned_fine\""),
         "{prov}"
     );
     let metrics = read(&dir.join("metrics.csv"));
     assert!(
-        metrics.lines().skip(1).all(|l| l.contains(",group=best_")),
+        metrics
+            .lines()
+            .skip(1)
+            .all(|l| l.contains(",group=best_") || l.contains(",group=tuned_")),
         "only the candidates' cases are kept"
     );
     let again = esph(p, &["verdict", "--jobs", "1"]);
     assert!(
-        String::from_utf8_lossy(&again.stdout).contains("taylor-green: 240 cases (240 cached)"),
+        String::from_utf8_lossy(&again.stdout).contains("taylor-green: 360 cases (360 cached)"),
         "{}",
         text(&again)
     );
