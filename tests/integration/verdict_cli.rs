@@ -52,7 +52,9 @@ fn esph_verdict_writes_small_files_that_the_summary_checks() {
          sweep.best_coarse = { nx = [14], t_end = [0.2] }\n\
          sweep.best_fine = { nx = [14], t_end = [0.2] }\n\
          sweep.tuned_coarse = { nx = [14], t_end = [0.2] }\n\
-         sweep.tuned_fine = { nx = [14], t_end = [0.2] }\n",
+         sweep.tuned_fine = { nx = [14], t_end = [0.2] }\n\
+         sweep.equal_cost_coarse = { nx = [14], t_end = [0.2] }\n\
+         sweep.equal_cost_fine = { nx = [14], t_end = [0.2] }\n",
     );
     edit(
         &p.join("studies/dam-break.toml"),
@@ -72,12 +74,13 @@ fn esph_verdict_writes_small_files_that_the_summary_checks() {
     let o = esph(p, &["verdict", "--jobs", "1"]);
     assert_eq!(o.status.code(), Some(0), "{}", text(&o));
     let out = String::from_utf8_lossy(&o.stdout).into_owned();
-    // Six candidates × 8 seeds (Taylor–Green: 10, the select seeds 1–2 and the judge seeds
-    // 9–16 at two Reynolds numbers, or 17–24 in the tuned groups) × 2 groups where the rules
-    // list ASPH too; the colliding columns' groups are cut to their four SPH and eSPH
+    // Six candidates × 8 seeds × 2 groups where the rules list ASPH too. Taylor–Green: 10 seeds
+    // (the select seeds 1–2 and the judge seeds 9–16) at two Reynolds numbers in the best
+    // groups, 18 (1–2, 17–32) in the tuned ones, 10 (1–2, 25–32) for the equal-cost groups'
+    // three SPH candidates. The colliding columns' groups are cut to their four SPH and eSPH
     // candidates here (its ASPH rows then read "no candidate"), which keeps this test's cost:
     // the candidates' cases are what it counts, not what they show.
-    assert!(out.contains("taylor-green: 360 cases (0 cached)"), "{out}");
+    assert!(out.contains("taylor-green: 516 cases (0 cached)"), "{out}");
     assert!(out.contains("dam-break: 96 cases (0 cached)"), "{out}");
     assert!(
         out.contains("colliding-columns: 64 cases (0 cached)"),
@@ -101,7 +104,7 @@ fn esph_verdict_writes_small_files_that_the_summary_checks() {
     }
     let prov = read(&dir.join("provenance.csv"));
     assert!(
-        prov.contains("set.taylor-green,\"sweep=best_coarse,best_fine,tuned_coarse,tuned_fine\""),
+        prov.contains("set.taylor-green,\"sweep=best_coarse,best_fine,tuned_coarse,tuned_fine,equal_cost_coarse,equal_cost_fine\""),
         "{prov}"
     );
     let metrics = read(&dir.join("metrics.csv"));
@@ -109,12 +112,14 @@ fn esph_verdict_writes_small_files_that_the_summary_checks() {
         metrics
             .lines()
             .skip(1)
-            .all(|l| l.contains(",group=best_") || l.contains(",group=tuned_")),
+            .all(|l| [",group=best_", ",group=tuned_", ",group=equal_cost_"]
+                .iter()
+                .any(|g| l.contains(g))),
         "only the candidates' cases are kept"
     );
     let again = esph(p, &["verdict", "--jobs", "1"]);
     assert!(
-        String::from_utf8_lossy(&again.stdout).contains("taylor-green: 360 cases (360 cached)"),
+        String::from_utf8_lossy(&again.stdout).contains("taylor-green: 516 cases (516 cached)"),
         "{}",
         text(&again)
     );
