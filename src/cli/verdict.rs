@@ -25,7 +25,7 @@ use crate::study::budget::Budget;
 use crate::study::cache::{CacheMode, build_id, cache_dir};
 use crate::study::runner::{RunError, RunOptions, git_revision, run_study, uncommitted_inputs};
 use crate::study::validate::{RunRequest, validate_run};
-use crate::summary::verdict::{self, paired_only};
+use crate::summary::verdict::{self, verdict_only};
 use crate::summary::{SUMMARY_SPEC, StudyData, SummarySpec};
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -168,7 +168,7 @@ pub fn verdict(root: &Path, a: &VerdictArgs) -> ExitCode {
             }
         }
     }
-    let reduced = paired_only(&summary);
+    let reduced = verdict_only(&summary);
     let (picks, claims) = verdict::evaluate(&reduced, &registered, &data);
     let metrics = verdict::metrics_read(&reduced, &data);
     let mut provenance = vec![

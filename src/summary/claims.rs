@@ -108,6 +108,13 @@ pub struct TestSpec {
     /// `ratio_of_means`); only with `compare = "paired"`.
     #[serde(default)]
     pub estimator: Option<Estimator>,
+    /// A `ratio` test the committed verdict also runs and judges (paired tests always are):
+    /// for a flow whose error bars come from batch means over one long run rather than from
+    /// seeds (the cylinder wake). Its `sph` and `esph` selectors must name a sweep group
+    /// (`group=…`), which the verdict runs whole, so that group should hold only what the
+    /// verdict needs (see [`super::verdict`]).
+    #[serde(default)]
+    pub in_verdict: bool,
 }
 
 /// One `[[claims]]` entry.
@@ -177,6 +184,23 @@ impl TestSpec {
                 return e(
                     "estimator",
                     "only a `paired` test takes an `estimator` (geometric_mean | ratio_of_means)",
+                );
+            }
+            Compare::Value | Compare::Paired if self.in_verdict => {
+                return e(
+                    "in_verdict",
+                    "only a `ratio` test takes `in_verdict` (a paired test is always in the verdict)",
+                );
+            }
+            Compare::Ratio
+                if self.in_verdict
+                    && ![&self.sph, &self.esph]
+                        .iter()
+                        .all(|s| s.as_deref().and_then(group_pattern).is_some()) =>
+            {
+                return e(
+                    "in_verdict",
+                    "a test in the verdict selects its `sph` and `esph` cases by sweep group (`group=<name>;…`): the verdict runs those groups",
                 );
             }
             _ => {}
@@ -335,6 +359,14 @@ pub struct ClaimResult {
     pub asph_tests: Vec<TestResult>,
 }
 
+/// The `group=` pattern of a case selector, `None` when it names no group.
+pub fn group_pattern(selector: &str) -> Option<&str> {
+    selector.split(';').find_map(|cond| {
+        let (k, v) = cond.trim().split_once('=')?;
+        (k.trim() == "group").then(|| v.trim())
+    })
+}
+
 fn select<'d>(d: &'d StudyData, metric: &str, cases: &str) -> Vec<&'d Metric> {
     d.metrics
         .iter()
@@ -379,6 +411,20 @@ fn evaluate_test(
             }
         }
         let v: Vec<f64> = found.iter().map(|m| m.value).collect();
+        let group_ran = |g: &str| {
+            d.metrics
+                .iter()
+                .any(|m| case_matches(&format!("group={g}"), &m.case))
+        };
+        match group_pattern(sel) {
+            Some(g) if v.is_empty() && t.in_verdict && !group_ran(g) => {
+                return Err(format!(
+                    "group `{g}` did not run in this profile: the committed verdict runs \
+                     and judges this test"
+                ));
+            }
+            _ => {}
+        }
         if v.is_empty() {
             Err(format!(
                 "no metric `{}` in cases `{sel}` of {}/metrics.csv",
@@ -993,6 +1039,7 @@ mod tests {
             on_incomplete: OnIncomplete::Fail,
             spread: None,
             estimator: None,
+            in_verdict: false,
         }
     }
 
@@ -1188,6 +1235,7 @@ mod tests {
             on_incomplete: OnIncomplete::Fail,
             spread: None,
             estimator: None,
+            in_verdict: false,
         };
         let alone = evaluate(&[claim(vec![test("err")])], &picks, &["s"], &d);
         let t = &alone[0].tests[0];

@@ -5,9 +5,11 @@
 //! verdict that counts is the full profile's, whose runs take minutes to hours on 2 cores, so
 //! it is committed. `esph verdict --profile full` runs every study a `[[picks]]` entry chooses
 //! among, with only the sweep groups its candidates name (`--set sweep=<group>,…`, see
-//! [`groups_needed`]), into `reports/verdict-<profile>-runs/` (with its own case cache; not
-//! committed), evaluates the picks and the `compare = "paired"` claim tests exactly as the
-//! summary does ([`evaluate`]: the same rule, the same Holm family), and writes
+//! [`groups_needed`]), and the groups the `in_verdict` ratio tests name (a flow judged by
+//! batch means over one long run per side rather than by seeds: the cylinder wake), into
+//! `reports/verdict-<profile>-runs/` (with its own case cache; not committed), evaluates the
+//! picks, the `compare = "paired"` claim tests and those ratio tests exactly as the summary
+//! does ([`evaluate`]: the same rule, the same Holm family for the paired tests), and writes
 //! `reports/verdict-<profile>/` whole or not at all ([`write()`]):
 //!
 //! - `claims.csv` and `picks.csv`, in the summary's formats;
@@ -16,7 +18,8 @@
 //! - `provenance.csv` (`key,value`): the profile, git revision, date, the command, the build,
 //!   the FNV-1a 64 hash of `studies/summary.toml`, and per study its resolved spec hash
 //!   (which covers its method library entries) and the `--set` it ran with;
-//! - `report.md`: the claims and picks tables, and the provenance.
+//! - `report.md`: one line per pick and per `in_verdict` test, the claims and picks tables,
+//!   and the provenance.
 //!
 //! [`Committed::read`] reads such a directory back. The summary re-evaluates it from its
 //! `metrics.csv` with the current summary spec ([`Committed::reevaluate`]), says whether that
@@ -24,11 +27,11 @@
 //! ([`fingerprints`]): a changed spec means the verdict is stale and the command must run
 //! again. Code changes are visible only through the revision it records.
 //!
-//! Entry points: [`groups_needed`], [`paired_only`], [`evaluate`], [`metrics_read`],
+//! Entry points: [`groups_needed`], [`verdict_only`], [`evaluate`], [`metrics_read`],
 //! [`fingerprints`], [`write()`], [`Committed`], [`blocks`].
 
 use super::best_of::{self, Pick, Rival};
-use super::claims::{self, ClaimResult, TestResult};
+use super::claims::{self, ClaimResult, TestResult, TestSpec, group_pattern};
 use super::{StudyData, SummarySpec};
 use crate::report::document::{Block, Document, Table};
 use crate::report::fmt_num;
@@ -50,19 +53,20 @@ pub fn runs_dir_name(profile: &str) -> String {
     format!("verdict-{profile}-runs")
 }
 
+/// Whether the verdict judges test `t`: every `paired` test, and the `ratio` tests marked
+/// `in_verdict` (batch-means tests of single long runs).
+fn judged(t: &TestSpec) -> bool {
+    t.compare == claims::Compare::Paired || t.in_verdict
+}
+
 /// The summary spec with only what a verdict judges: the picks, and the claims' `paired`
-/// tests (claims without one are dropped; no accuracy-versus-cost charts).
-pub fn paired_only(spec: &SummarySpec) -> SummarySpec {
+/// and `in_verdict` tests (claims without one are dropped; no accuracy-versus-cost charts).
+pub fn verdict_only(spec: &SummarySpec) -> SummarySpec {
     let claims = spec
         .claims
         .iter()
         .filter_map(|c| {
-            let tests: Vec<_> = c
-                .tests
-                .iter()
-                .filter(|t| t.compare == claims::Compare::Paired)
-                .cloned()
-                .collect();
+            let tests: Vec<_> = c.tests.iter().filter(|t| judged(t)).cloned().collect();
             (!tests.is_empty()).then(|| claims::ClaimSpec { tests, ..c.clone() })
         })
         .collect();
@@ -74,26 +78,38 @@ pub fn paired_only(spec: &SummarySpec) -> SummarySpec {
     }
 }
 
-/// The `group=` pattern of a case selector, `None` when it names no group.
-fn group_pattern(selector: &str) -> Option<&str> {
-    selector.split(';').find_map(|cond| {
-        let (k, v) = cond.trim().split_once('=')?;
-        (k.trim() == "group").then(|| v.trim())
-    })
+/// The case selectors of the `in_verdict` tests of `spec`, as `(study, selector)`.
+fn ratio_selectors(spec: &SummarySpec) -> Vec<(&str, &str)> {
+    spec.claims
+        .iter()
+        .flat_map(|c| &c.tests)
+        .filter(|t| t.in_verdict)
+        .flat_map(|t| {
+            [&t.sph, &t.esph]
+                .into_iter()
+                .flatten()
+                .map(|s| (t.study.as_str(), s.as_str()))
+        })
+        .collect()
 }
 
-/// Per study a `[[picks]]` entry chooses among, the sweep groups its candidates name, in the
-/// spec's order, of the groups `profile` runs (`None`: some candidate names no group, so the
-/// whole study runs). `spec_of` loads a study's spec.
+/// Per study the verdict runs, the sweep groups it needs, in the spec's order, of the groups
+/// `profile` runs (`None`: some pick candidate names no group, so the whole study runs): the
+/// groups a `[[picks]]` entry's candidates name (an error when the profile runs none of
+/// them), and those an `in_verdict` test's selectors name (a study whose profile runs none
+/// of them is not run for it, and the test is inconclusive). `spec_of` loads a study's spec.
 pub fn groups_needed(
     summary: &SummarySpec,
     profile: &str,
     project: &Path,
     spec_of: impl Fn(&str) -> Result<StudySpec, InputError>,
 ) -> Result<BTreeMap<String, Option<Vec<String>>>, InputError> {
-    let mut patterns: BTreeMap<String, Option<Vec<String>>> = BTreeMap::new();
+    // Per study: the picks' patterns (`None`: the whole study) and the tests' patterns.
+    type Patterns = (Option<Option<Vec<String>>>, Vec<String>);
+    let mut patterns: BTreeMap<String, Patterns> = BTreeMap::new();
     for p in &summary.picks {
-        let entry = patterns.entry(p.study.clone()).or_insert(Some(Vec::new()));
+        let (picked, _) = patterns.entry(p.study.clone()).or_default();
+        let entry = picked.get_or_insert(Some(Vec::new()));
         for sel in p.sph.iter().chain(&p.esph).chain(&p.asph) {
             match (group_pattern(sel), entry.as_mut()) {
                 (Some(g), Some(list)) => list.push(g.to_string()),
@@ -102,34 +118,64 @@ pub fn groups_needed(
             }
         }
     }
+    for (study, sel) in ratio_selectors(summary) {
+        if let Some(g) = group_pattern(sel) {
+            patterns
+                .entry(study.to_string())
+                .or_default()
+                .1
+                .push(g.to_string());
+        }
+    }
     let mut out = BTreeMap::new();
-    for (study, pats) in patterns {
-        let groups = match pats {
-            None => None,
-            Some(pats) => {
-                let spec = spec_of(&study)?;
-                let resolved = spec.resolve(profile, &[], &project.join("reference"))?;
-                let names: Vec<String> = resolved
-                    .sweep
-                    .iter()
-                    .map(|g| g.name.clone())
-                    .filter(|n| pats.iter().any(|p| glob(p, n)))
-                    .collect();
-                if names.is_empty() {
-                    return Err(InputError::key(
-                        &summary.file,
-                        "picks",
-                        format!(
-                            "the candidates of `{study}` name groups {} of which the {profile} \
-                             profile runs none",
-                            pats.join(", ")
-                        ),
-                    ));
-                }
-                Some(names)
-            }
+    for (study, (picked, tested)) in patterns {
+        if picked == Some(None) {
+            out.insert(study, None);
+            continue;
+        }
+        let spec = spec_of(&study)?;
+        if let Some(p) = tested
+            .iter()
+            .find(|p| !spec.sweep.iter().any(|g| glob(p, &g.name)))
+        {
+            return Err(InputError::key(
+                &summary.file,
+                "claims.tests",
+                format!("an `in_verdict` test names group `{p}`, which `{study}` does not have"),
+            ));
+        }
+        let resolved = spec.resolve(profile, &[], &project.join("reference"))?;
+        let names_of = |pats: &[String]| -> Vec<String> {
+            resolved
+                .sweep
+                .iter()
+                .map(|g| g.name.clone())
+                .filter(|n| pats.iter().any(|p| glob(p, n)))
+                .collect()
         };
-        out.insert(study, groups);
+        if let Some(Some(pats)) = &picked
+            && names_of(pats).is_empty()
+        {
+            return Err(InputError::key(
+                &summary.file,
+                "picks",
+                format!(
+                    "the candidates of `{study}` name groups {} of which the {profile} \
+                     profile runs none",
+                    pats.join(", ")
+                ),
+            ));
+        }
+        let all: Vec<String> = picked
+            .flatten()
+            .unwrap_or_default()
+            .into_iter()
+            .chain(tested)
+            .collect();
+        let names = names_of(&all);
+        if !names.is_empty() {
+            out.insert(study, Some(names));
+        }
     }
     Ok(out)
 }
@@ -145,7 +191,7 @@ pub fn overrides(groups: &Option<Vec<String>>) -> Vec<Override> {
         .collect()
 }
 
-/// The picks and the paired claim tests of `spec` (reduce it with [`paired_only`] first)
+/// The picks and the claim tests of `spec` (reduce it with [`verdict_only`] first)
 /// evaluated on `data`, as the summary evaluates them.
 pub fn evaluate(
     spec: &SummarySpec,
@@ -163,7 +209,8 @@ pub fn evaluate(
 
 /// Every metric a verdict reads, per study: of every case a pick candidate selects (any
 /// seed), the pick's objective, cost, stretch metric and `a_max`, the metrics of the paired
-/// tests that name the pick, and the metrics that say how the case ended.
+/// tests that name the pick, and the metrics that say how the case ended; of every case an
+/// `in_verdict` test selects, its metric and spread, `a_mean`, `a_max` and how it ended.
 pub fn metrics_read(
     spec: &SummarySpec,
     data: &BTreeMap<String, StudyData>,
@@ -189,6 +236,22 @@ pub fn metrics_read(
                 .chain(&p.asph)
                 .map(String::as_str),
         );
+    }
+    for t in spec
+        .claims
+        .iter()
+        .flat_map(|c| &c.tests)
+        .filter(|t| t.in_verdict)
+    {
+        let (names, selectors) = wanted.entry(t.study.as_str()).or_default();
+        names.insert(t.metric.clone());
+        names.extend(t.spread.iter().cloned());
+        names.extend(["a_mean", "a_max"].map(String::from));
+        names.extend(RUNNER_OUTCOME_METRICS.map(String::from));
+        if let Some(s) = crate::studies::find(&t.study) {
+            names.extend(s.outcome_metrics().iter().map(|m| m.to_string()));
+        }
+        selectors.extend([&t.sph, &t.esph].into_iter().flatten().map(String::as_str));
     }
     let mut out = Vec::new();
     for (study, (names, selectors)) in wanted {
@@ -265,8 +328,27 @@ pub fn write(
 
 /// One line per pick: the pair it chose (and how far eSPH stretches) and every paired
 /// test of it, ratio eSPH/SPH with its interval and verdict: where stretched eSPH was judged,
-/// and its accuracy and cost there against SPH.
+/// and its accuracy and cost there against SPH. Then one line per `in_verdict` ratio test:
+/// its two cases, ratio, interval and verdict.
 pub fn pick_lines(picks: &[Pick], claims: &[ClaimResult]) -> Vec<String> {
+    let ratio_lines = claims
+        .iter()
+        .flat_map(|c| &c.tests)
+        .filter(|t| t.spec.in_verdict)
+        .map(|t| {
+            format!(
+                "`{}` `{}` (one run a side, no pick): eSPH `{}` against SPH `{}`; eSPH/SPH {} \
+                 ({}: {}; {})",
+                t.spec.study,
+                t.spec.metric,
+                t.spec.esph.as_deref().unwrap_or_default(),
+                t.spec.sph.as_deref().unwrap_or_default(),
+                crate::report::fmt_sig(t.value, 3),
+                t.spec.rule_text(),
+                t.verdict,
+                t.note
+            )
+        });
     picks
         .iter()
         .map(|p| {
@@ -277,6 +359,7 @@ pub fn pick_lines(picks: &[Pick], claims: &[ClaimResult]) -> Vec<String> {
                 None => format!("{head}: {}", esph.unwrap_or_default()),
             }
         })
+        .chain(ratio_lines)
         .collect()
 }
 
@@ -356,9 +439,10 @@ fn document(
     let mut d = Document::default();
     d.push(Block::Heading(1, format!("The {profile}-profile verdict")));
     d.push(Block::Paragraph(format!(
-        "Written by `esph verdict --profile {profile}` from the best-against-best rules and \
-         the paired claim tests of `studies/summary.toml`, on the {profile} profile's runs of \
-         the sweep groups the rules' candidates name. `metrics.csv` holds every number the \
+        "Written by `esph verdict --profile {profile}` from the best-against-best rules, \
+         the paired claim tests and the `in_verdict` ratio tests of `studies/summary.toml`, \
+         on the {profile} profile's runs of the sweep groups the rules' candidates and those \
+         tests name. `metrics.csv` holds every number the \
          tables below read; the summary of any later run re-evaluates it and says whether the \
          specs changed since."
     )));
@@ -442,7 +526,7 @@ impl Committed {
         spec: &SummarySpec,
         registered: &[&str],
     ) -> Result<(Vec<Pick>, Vec<ClaimResult>, bool), String> {
-        let spec = paired_only(spec);
+        let spec = verdict_only(spec);
         let (picks, claims) = evaluate(&spec, registered, &self.data);
         let same = claims::csv_text(&claims)? == self.claims_csv;
         Ok((picks, claims, same))
@@ -593,6 +677,23 @@ aggregate = "sum"
 rule = "<="
 target = 1.1
 why = "w"
+
+[[claims]]
+id = "wake"
+claim = "less error in the wake"
+
+[[claims.tests]]
+study = "wake"
+metric = "err"
+compare = "ratio"
+sph = "group=long;m=s1"
+esph = "group=long;m=e1"
+aggregate = "max"
+rule = "<="
+target = 0.95
+spread = "err_rel_ci"
+in_verdict = true
+why = "w"
 "#;
 
     fn summary() -> SummarySpec {
@@ -633,34 +734,109 @@ why = "w"
             metrics,
             provenance: BTreeMap::new(),
         };
-        BTreeMap::from([("flow".to_string(), d)])
+        // One long run a side, eSPH at 0.8 of SPH ± 5 % (each side's batch-means spread
+        // 0.05/√2), and a case of another group.
+        let mut wake = Vec::new();
+        for (case, err) in [
+            ("group=long;m=s1", 0.1),
+            ("group=long;m=e1", 0.08),
+            ("group=short;m=s1", 9.0),
+        ] {
+            for (name, value) in [
+                ("err", err),
+                ("err_rel_ci", 0.05 / 2f64.sqrt()),
+                ("a_mean", 1.3),
+                ("completed", 1.0),
+                ("unread", 7.0),
+            ] {
+                wake.push(Metric {
+                    case: case.into(),
+                    name: name.into(),
+                    value,
+                });
+            }
+        }
+        let w = StudyData {
+            id: "wake".into(),
+            metrics: wake,
+            provenance: BTreeMap::new(),
+        };
+        BTreeMap::from([("flow".to_string(), d), ("wake".to_string(), w)])
     }
 
     #[test]
-    fn a_verdict_keeps_the_paired_tests_and_the_metrics_they_read() {
-        let reduced = paired_only(&summary());
+    fn a_verdict_keeps_the_paired_and_in_verdict_tests_and_the_metrics_they_read() {
+        let reduced = verdict_only(&summary());
         assert!(reduced.accuracy_cost.is_empty());
         assert_eq!(reduced.picks.len(), 1);
+        let ids: Vec<&str> = reduced.claims.iter().map(|c| c.id.as_str()).collect();
         assert_eq!(
-            reduced.claims.len(),
-            1,
-            "a claim without a paired test is dropped"
+            ids,
+            ["less", "wake"],
+            "a claim without a paired or in_verdict test is dropped"
         );
         assert_eq!(reduced.claims[0].tests.len(), 1);
         let read = metrics_read(&reduced, &data());
-        assert_eq!(read.len(), 4 * 5 * 5, "err, cost, a_mean, a_max, completed");
+        let (flow, wake): (Vec<_>, Vec<_>) = read.iter().partition(|(s, _)| s == "flow");
+        assert_eq!(flow.len(), 4 * 5 * 5, "err, cost, a_mean, a_max, completed");
         assert!(
-            read.iter().all(|(s, m)| s == "flow"
-                && m.name != "unread"
-                && m.case.starts_with("group=best;"))
+            flow.iter()
+                .all(|(_, m)| m.name != "unread" && m.case.starts_with("group=best;"))
+        );
+        assert_eq!(wake.len(), 2 * 4, "err, err_rel_ci, a_mean, completed");
+        assert!(
+            wake.iter()
+                .all(|(_, m)| m.name != "unread" && m.case.starts_with("group=long;"))
         );
         assert_eq!(group_pattern("group=best_*;method=x"), Some("best_*"));
         assert_eq!(group_pattern("method=x"), None);
     }
 
     #[test]
+    fn an_in_verdict_test_is_judged_by_its_batch_means_interval_and_needs_groups() {
+        let reduced = verdict_only(&summary());
+        let (picks, claims) = evaluate(&reduced, &["flow", "wake"], &data());
+        let wake = &claims[1].tests[0];
+        assert!((wake.value - 0.8).abs() < 1e-12);
+        // 0.8·(1 ± 0.05) lies below 0.95: supported.
+        assert_eq!(wake.verdict, claims::Verdict::Supported, "{}", wake.note);
+        let lines = pick_lines(&picks, &claims);
+        assert_eq!(lines.len(), 2);
+        assert!(lines[1].starts_with("`wake` `err` (one run a side, no pick)"));
+        assert!(lines[1].contains("interval 0.760–0.840"), "{}", lines[1]);
+
+        // Without the wake study's data the test is inconclusive, never support.
+        let mut d = data();
+        d.remove("wake");
+        let (_, claims) = evaluate(&reduced, &["flow", "wake"], &d);
+        assert_eq!(claims[1].verdict, claims::Verdict::Inconclusive);
+
+        // A profile that skips the group: inconclusive, and the note says why.
+        let mut d = data();
+        if let Some(w) = d.get_mut("wake") {
+            w.metrics.retain(|m| m.case.starts_with("group=short;"));
+        }
+        let (_, claims) = evaluate(&reduced, &["flow", "wake"], &d);
+        let t = &claims[1].tests[0];
+        assert_eq!(t.verdict, claims::Verdict::Inconclusive);
+        assert!(t.note.contains("group `long` did not run"), "{}", t.note);
+
+        // A selector without a group cannot be in the verdict; only a ratio test can.
+        let bad = SUMMARY.replacen("sph = \"group=long;m=s1\"", "sph = \"m=s1\"", 1);
+        let e = SummarySpec::parse(Path::new("studies/summary.toml"), &bad).unwrap_err();
+        assert!(e.to_string().contains("in_verdict"), "{e}");
+        let bad = SUMMARY.replacen(
+            "target = 0.95\nwhy",
+            "target = 0.95\nin_verdict = true\nwhy",
+            1,
+        );
+        let e = SummarySpec::parse(Path::new("studies/summary.toml"), &bad).unwrap_err();
+        assert!(e.to_string().contains("only a `ratio` test"), "{e}");
+    }
+
+    #[test]
     fn a_written_verdict_reads_back_and_reevaluates_to_its_own_claims() {
-        let reduced = paired_only(&summary());
+        let reduced = verdict_only(&summary());
         let (picks, claims) = evaluate(&reduced, &["flow"], &data());
         assert_eq!(
             picks[0].pair().unwrap(),

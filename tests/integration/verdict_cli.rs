@@ -70,6 +70,24 @@ fn esph_verdict_writes_small_files_that_the_summary_checks() {
          sweep.best_coarse = { method = [\"delta_sph\", \"delta_plus_sph\", \"esph_map_k4\", \"esph_map_shifting_k4\"], resolution = [10.0] }\n\
          sweep.best_fine = { method = [\"delta_sph\", \"delta_plus_sph\", \"esph_map_k4\", \"esph_map_shifting_k4\"], resolution = [10.0] }\n",
     );
+    // The cylinder's best-against-best group, which the `in_verdict` ratio tests name: the
+    // coarsest lattice and the shortest window the study accepts, with the D/Δx = 10 test
+    // moved to it (its cases are counted and judged, not read); the D/Δx = 12 tests select
+    // no case of this cut-down profile.
+    for side in ["delta_plus_sph_morris", "esph_tg_plus_isotropic"] {
+        edit(
+            &p.join(SUMMARY_SPEC),
+            &format!("\"group=best;method={side};n=10\""),
+            &format!("\"group=best;method={side};n=6\""),
+        );
+    }
+    edit(
+        &p.join("studies/cylinder-wake.toml"),
+        "[profiles.full]\nestimated_runtime_s = 26200.0\n",
+        "[profiles.full]\nestimated_runtime_s = 26200.0\n\
+         parameters = { t_end = 3.0, t_settle = 1.0 }\n\
+         sweep.best = { n = [6] }\n",
+    );
     let p: &std::path::Path = &p;
     let o = esph(p, &["verdict", "--jobs", "1"]);
     assert_eq!(o.status.code(), Some(0), "{}", text(&o));
@@ -86,6 +104,7 @@ fn esph_verdict_writes_small_files_that_the_summary_checks() {
         out.contains("colliding-columns: 64 cases (0 cached)"),
         "{out}"
     );
+    assert!(out.contains("cylinder-wake: 2 cases (0 cached)"), "{out}");
     // The verdict runs only the best groups: the study's figures of the other groups (ν_eff/ν
     // against nx of the unseeded lattices) have no curve and are neither written nor listed.
     let tg = p.join("reports/verdict-full-runs/taylor-green");
@@ -107,16 +126,36 @@ fn esph_verdict_writes_small_files_that_the_summary_checks() {
         prov.contains("set.taylor-green,\"sweep=best_coarse,best_fine,tuned_coarse,tuned_fine,equal_cost_coarse,equal_cost_fine\""),
         "{prov}"
     );
+    assert!(prov.contains("set.cylinder-wake,sweep=best"), "{prov}");
     let metrics = read(&dir.join("metrics.csv"));
     assert!(
-        metrics
-            .lines()
-            .skip(1)
-            .all(|l| [",group=best_", ",group=tuned_", ",group=equal_cost_"]
-                .iter()
-                .any(|g| l.contains(g))),
+        metrics.lines().skip(1).all(|l| [
+            ",group=best_",
+            ",group=tuned_",
+            ",group=equal_cost_",
+            "cylinder-wake,group=best;"
+        ]
+        .iter()
+        .any(|g| l.contains(g))),
         "only the candidates' cases are kept"
     );
+    assert!(
+        metrics.contains(
+            "cylinder-wake,group=best;method=esph_tg_plus_isotropic;n=6,omega_decay_rel_ci,"
+        ),
+        "the in_verdict tests' spreads are kept"
+    );
+    // The D/Δx = 6 test is judged from its batch means (the window is too short for four
+    // batches: inconclusive); the D/Δx = 12 ones, which select nothing here, are kept, not
+    // dropped.
+    let claims_csv = read(&dir.join("claims.csv"));
+    for needle in [
+        "spread `omega_decay_rel_ci` is NaN",
+        "no metric `omega_decay` in cases `group=best;method=delta_plus_sph_morris;n=12`",
+        "no metric `pair_evaluations` in cases `group=best;method=delta_plus_sph_morris;n=12`",
+    ] {
+        assert!(claims_csv.contains(needle), "{needle}: {claims_csv}");
+    }
     let again = esph(p, &["verdict", "--jobs", "1"]);
     assert!(
         String::from_utf8_lossy(&again.stdout).contains("taylor-green: 516 cases (516 cached)"),
