@@ -84,6 +84,15 @@ pub fn verdict(root: &Path, a: &VerdictArgs) -> ExitCode {
             return ExitCode::from(2);
         }
     };
+    // The specs' hashes as they are now, when the runs start from them: a spec edited while
+    // the cases run must not be recorded as the one they ran with.
+    let fingerprints = match verdict::fingerprints(root, &a.profile, &groups, spec_of) {
+        Ok(f) => f,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(2);
+        }
+    };
     let reports = root.join("reports");
     let runs = reports.join(verdict::runs_dir_name(&a.profile));
     let budget = Budget::for_machine(threads);
@@ -186,13 +195,7 @@ pub fn verdict(root: &Path, a: &VerdictArgs) -> ExitCode {
         ("build".to_string(), build_id().to_string()),
         ("threads".to_string(), threads.to_string()),
     ];
-    match verdict::fingerprints(root, &a.profile, &groups, spec_of) {
-        Ok(f) => provenance.extend(f),
-        Err(e) => {
-            eprintln!("error: {e}");
-            return ExitCode::from(2);
-        }
-    }
+    provenance.extend(fingerprints);
     provenance.push((
         "wall_s".to_string(),
         format!("{:.1}", start.elapsed().as_secs_f64()),
