@@ -219,11 +219,6 @@ pub fn metrics_read(
     for p in &spec.picks {
         let (names, selectors) = wanted.entry(p.study.as_str()).or_default();
         names.extend([&p.objective, &p.cost, &p.stretch_metric].map(String::clone));
-        names.insert("a_max".into());
-        names.extend(RUNNER_OUTCOME_METRICS.map(String::from));
-        if let Some(s) = crate::studies::find(&p.study) {
-            names.extend(s.outcome_metrics().iter().map(|m| m.to_string()));
-        }
         for t in spec.claims.iter().flat_map(|c| &c.tests) {
             if t.pick.as_deref() == Some(p.id.as_str()) {
                 names.insert(t.metric.clone());
@@ -246,15 +241,17 @@ pub fn metrics_read(
         let (names, selectors) = wanted.entry(t.study.as_str()).or_default();
         names.insert(t.metric.clone());
         names.extend(t.spread.iter().cloned());
-        names.extend(["a_mean", "a_max"].map(String::from));
-        names.extend(RUNNER_OUTCOME_METRICS.map(String::from));
-        if let Some(s) = crate::studies::find(&t.study) {
-            names.extend(s.outcome_metrics().iter().map(|m| m.to_string()));
-        }
+        names.insert("a_mean".into());
         selectors.extend([&t.sph, &t.esph].into_iter().flatten().map(String::as_str));
     }
     let mut out = Vec::new();
-    for (study, (names, selectors)) in wanted {
+    for (study, (mut names, selectors)) in wanted {
+        // Of every case read: its largest a and how it ended.
+        names.insert("a_max".into());
+        names.extend(RUNNER_OUTCOME_METRICS.map(String::from));
+        if let Some(s) = crate::studies::find(study) {
+            names.extend(s.outcome_metrics().iter().map(|m| m.to_string()));
+        }
         let Some(d) = data.get(study) else { continue };
         for m in &d.metrics {
             if names.contains(&m.name) && selectors.iter().any(|s| case_matches(s, &m.case)) {
