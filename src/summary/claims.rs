@@ -151,6 +151,14 @@ impl ClaimSpec {
 }
 
 impl TestSpec {
+    /// The `sph` and `esph` case selectors the test names (a `ratio` test names both).
+    pub fn selectors(&self) -> impl Iterator<Item = &str> {
+        [&self.sph, &self.esph]
+            .into_iter()
+            .flatten()
+            .map(String::as_str)
+    }
+
     fn validate(&self) -> Result<(), (String, String)> {
         let e = |k: &str, m: &str| Err((k.to_string(), m.to_string()));
         match self.compare {
@@ -193,10 +201,7 @@ impl TestSpec {
                 );
             }
             Compare::Ratio
-                if self.in_verdict
-                    && ![&self.sph, &self.esph]
-                        .iter()
-                        .all(|s| s.as_deref().and_then(group_pattern).is_some()) =>
+                if self.in_verdict && !self.selectors().all(|s| group_pattern(s).is_some()) =>
             {
                 return e(
                     "in_verdict",
@@ -416,14 +421,15 @@ fn evaluate_test(
                 .iter()
                 .any(|m| case_matches(&format!("group={g}"), &m.case))
         };
-        match group_pattern(sel) {
-            Some(g) if v.is_empty() && t.in_verdict && !group_ran(g) => {
-                return Err(format!(
-                    "group `{g}` did not run in this profile: the committed verdict runs \
-                     and judges this test"
-                ));
-            }
-            _ => {}
+        if let Some(g) = group_pattern(sel)
+            && v.is_empty()
+            && t.in_verdict
+            && !group_ran(g)
+        {
+            return Err(format!(
+                "group `{g}` did not run in this profile: the committed verdict runs and \
+                 judges this test"
+            ));
         }
         if v.is_empty() {
             Err(format!(

@@ -78,19 +78,12 @@ pub fn verdict_only(spec: &SummarySpec) -> SummarySpec {
     }
 }
 
-/// The case selectors of the `in_verdict` tests of `spec`, as `(study, selector)`.
-fn ratio_selectors(spec: &SummarySpec) -> Vec<(&str, &str)> {
+/// The `in_verdict` tests of `spec`.
+fn in_verdict_tests(spec: &SummarySpec) -> impl Iterator<Item = &TestSpec> {
     spec.claims
         .iter()
         .flat_map(|c| &c.tests)
         .filter(|t| t.in_verdict)
-        .flat_map(|t| {
-            [&t.sph, &t.esph]
-                .into_iter()
-                .flatten()
-                .map(|s| (t.study.as_str(), s.as_str()))
-        })
-        .collect()
 }
 
 /// Per study the verdict runs, the sweep groups it needs, in the spec's order, of the groups
@@ -118,14 +111,9 @@ pub fn groups_needed(
             }
         }
     }
-    for (study, sel) in ratio_selectors(summary) {
-        if let Some(g) = group_pattern(sel) {
-            patterns
-                .entry(study.to_string())
-                .or_default()
-                .1
-                .push(g.to_string());
-        }
+    for t in in_verdict_tests(summary) {
+        let (_, tested) = patterns.entry(t.study.clone()).or_default();
+        tested.extend(t.selectors().filter_map(group_pattern).map(String::from));
     }
     let mut out = BTreeMap::new();
     for (study, (picked, tested)) in patterns {
@@ -232,17 +220,12 @@ pub fn metrics_read(
                 .map(String::as_str),
         );
     }
-    for t in spec
-        .claims
-        .iter()
-        .flat_map(|c| &c.tests)
-        .filter(|t| t.in_verdict)
-    {
+    for t in in_verdict_tests(spec) {
         let (names, selectors) = wanted.entry(t.study.as_str()).or_default();
         names.insert(t.metric.clone());
         names.extend(t.spread.iter().cloned());
         names.insert("a_mean".into());
-        selectors.extend([&t.sph, &t.esph].into_iter().flatten().map(String::as_str));
+        selectors.extend(t.selectors());
     }
     let mut out = Vec::new();
     for (study, (mut names, selectors)) in wanted {
