@@ -6,11 +6,12 @@
 //!
 //! 1. **shapes** (eSPH): `a_i`, `H_i` from the current velocity and the step's `Δt`;
 //! 2. **neighbours**: Verlet-skin candidates from the cell grid, refined to exact CSR lists
-//!    with `r_ij` stored once and reused by every pass; then, when the density and pressure
-//!    kernels are one and a second pass reads it, each entry's pair kernel, evaluated once
-//!    for the density, renormalisation, force, kick, EDAC and ASPH passes
-//!    ([`super::pair_cache`]; bit-identical to evaluating it in each), which with summation
-//!    density also sums `ρ_i` as it goes (so that sum is timed here, not under density);
+//!    with `r_ij` stored once and reused by every pass; then **pair_kernels**, when the
+//!    density and pressure kernels are one and a second pass reads it: each entry's pair
+//!    kernel, evaluated once for the density, renormalisation, force, kick, EDAC and ASPH
+//!    passes ([`super::pair_cache`]; bit-identical to evaluating it in each), which with
+//!    summation density also sums `ρ_i` as it goes (so that sum is timed there, not under
+//!    density);
 //! 3. **density**: summation `ρ_i = m_i w(0) + Σ_j m_j w_ij` (or the continuity value), EOS;
 //! 4. **walls**: Adami 2012 extrapolated `p_w`, `ρ_w`, `ṽ_w`; probes by Shepard interpolation;
 //!    then, only with Antuono density diffusion or shifting, **renormalisation**: `L_i`,
@@ -87,8 +88,11 @@ impl From<KernelError> for SolverError {
 pub struct PassTimes {
     /// eSPH shapes.
     pub shapes: Duration,
-    /// Neighbour search.
+    /// Neighbour search: the Verlet candidates' builds and the lists' refinement every step.
     pub neighbours: Duration,
+    /// The pair-kernel cache's fill ([`PairCache::fill`]): the kernel evaluations the passes
+    /// share, and with summation density the density sums.
+    pub pair_kernels: Duration,
     /// Density and EOS.
     pub density: Duration,
     /// Walls and probes.
@@ -105,10 +109,11 @@ pub struct PassTimes {
 
 impl PassTimes {
     /// `(name, time)` for each pass.
-    pub fn entries(&self) -> [(&'static str, Duration); 8] {
+    pub fn entries(&self) -> [(&'static str, Duration); 9] {
         [
             ("shapes", self.shapes),
             ("neighbours", self.neighbours),
+            ("pair_kernels", self.pair_kernels),
             ("density", self.density),
             ("walls", self.walls),
             ("forces", self.forces),
@@ -955,7 +960,7 @@ impl<const D: usize, S: SolverShape<D>> Solver<D, S> {
         let raw = self.pressure_form != PressureForm::Monaghan1992;
         let offset = self.tensile.map_or(0.0, |t| t.offset());
         let eos_pressure = self.edac.is_none();
-        // 2b. The pair kernels, when more than one pass reads them (timed with the neighbours).
+        // 2b. The pair kernels, when more than one pass reads them.
         let summation = !self.continuity;
         if self.cache_pairs {
             let masses = summation.then_some(&self.particles.m[..]);
@@ -963,7 +968,7 @@ impl<const D: usize, S: SolverShape<D>> Solver<D, S> {
                 .fill(&self.lists, &self.shapes, self.rule, kd, nf, masses);
         }
         let t2b = Instant::now();
-        self.times.neighbours += t2b - t2;
+        self.times.pair_kernels += t2b - t2;
         let t2 = t2b;
         // 3. Density and pressure of the fluid.
         {

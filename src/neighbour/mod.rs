@@ -87,6 +87,16 @@ impl<const D: usize> Domain<D> {
         r
     }
 
+    /// Whether `x` lies farther than `margin` from every periodic face. A point `y` closer
+    /// to such an `x` than `margin` (true separation) then sits in the box unwrapped, and
+    /// `x − y` is its own minimum image: [`Self::min_image`] of it changes nothing.
+    #[inline]
+    pub fn interior(&self, x: &Vector<D>, margin: f64) -> bool {
+        (0..D).all(|d| {
+            !self.periodic[d] || (x[d] - self.lo[d] > margin && self.hi[d] - x[d] > margin)
+        })
+    }
+
     /// Wraps a position into `[lo, hi)` in the periodic directions.
     #[inline]
     pub fn wrap(&self, mut x: Vector<D>) -> Vector<D> {

@@ -14,6 +14,12 @@
 //! brute-force oracle on moving particles). The decision uses maxima and minima, which do
 //! not depend on the order of evaluation, and the refined lists keep the candidates' fixed
 //! order: results stay independent of the thread count.
+//!
+//! Every candidate is within `R + bound` of its particle between builds (`bound` the
+//! displacement bound above), so a particle farther than that from every periodic face
+//! ([`Domain::interior`]) takes `r_ij` as the plain difference: bit for bit the minimum image,
+//! without its per-candidate tests (14 % of the neighbour pass of the periodic cylinder wake,
+//! D/Δx = 10).
 
 use super::{
     CHUNK, CellGrid, Csr, Domain, Neighbour, NeighbourError, NeighbourLists, Prune, Roles, accept,
@@ -88,10 +94,14 @@ impl<const D: usize> VerletSearch<D> {
     ) -> Result<bool, NeighbourError> {
         let need = shapes.iter().map(|s| s.a()).fold(1.0, f64::max) * h;
         let domain = *self.grid.domain();
-        let rebuild = !self.valid
-            || self.built_at.len() != x.len()
-            || need + self.relative_displacement_bound(&domain, x) > self.reach;
+        let mut bound = if self.valid {
+            self.relative_displacement_bound(&domain, x)
+        } else {
+            f64::INFINITY
+        };
+        let rebuild = !self.valid || self.built_at.len() != x.len() || need + bound > self.reach;
         if rebuild {
+            bound = 0.0;
             let mut reach = need * (1.0 + self.skin);
             // Keep the minimum image unambiguous: the skin may not push past half a period.
             for d in 0..D {
@@ -110,6 +120,11 @@ impl<const D: usize> VerletSearch<D> {
         }
         out.reset(x.len());
         let candidates = &self.candidates;
+        // Every candidate is now closer than `R + bound` (`|r| < R` at the build, and
+        // `|d_i − d_j| ≤ bound` since; 1 % more for the bound's own rounding): a particle
+        // farther than that from the periodic faces sees every candidate unwrapped, so its
+        // `r_ij` is the plain difference, bit for bit what the minimum image gives.
+        let margin = 1.01 * (self.reach + bound);
         out.chunks
             .par_iter_mut()
             .enumerate()
@@ -126,10 +141,18 @@ impl<const D: usize> VerletSearch<D> {
                     chunk.entries.reserve(list.len());
                     let spare = chunk.entries.spare_capacity_mut();
                     let mut n = 0;
-                    for &j in list {
-                        let r = domain.min_image(xi - x[j as usize]);
-                        spare[n].write(Neighbour { r, j });
-                        n += accept(&r, si, &shapes[j as usize], h, prune) as usize;
+                    if domain.interior(&xi, margin) {
+                        for &j in list {
+                            let r = xi - x[j as usize];
+                            spare[n].write(Neighbour { r, j });
+                            n += accept(&r, si, &shapes[j as usize], h, prune) as usize;
+                        }
+                    } else {
+                        for &j in list {
+                            let r = domain.min_image(xi - x[j as usize]);
+                            spare[n].write(Neighbour { r, j });
+                            n += accept(&r, si, &shapes[j as usize], h, prune) as usize;
+                        }
                     }
                     // SAFETY: slots `0..n` of the spare capacity were written above
                     // (`n ≤ list.len() ≤ spare.len()` after the `reserve`).

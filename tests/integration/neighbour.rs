@@ -1,6 +1,7 @@
 //! The cell grid against the brute-force oracle: periodic and not, isotropic and ellipsoidal,
 //! pruned and not, with restricted roles, and the degenerate cases; plus bit-identical lists
-//! for 1 and 2 threads.
+//! for 1 and 2 threads, the Verlet lists against a fresh search while particles move, and the
+//! interior test that lets the refinement skip the minimum image.
 
 use esph::math::Vector;
 use esph::neighbour::{
@@ -370,4 +371,37 @@ fn a_drifting_stream_keeps_its_verlet_candidates_and_equals_a_fresh_search() {
         "{} rebuilds in {steps} steps of a drifting stream",
         search.rebuilds()
     );
+}
+
+#[test]
+fn interior_points_see_their_neighbours_unwrapped() {
+    // `Domain::interior` lets the Verlet refinement skip the minimum image: for a point
+    // farther than `margin` from every periodic face and any point of the box closer to it
+    // than `margin`, the plain difference is its own minimum image, bit for bit. Faces of the
+    // open direction do not count.
+    let d = unit_box::<2>().with_periodic([true, false]);
+    let mut g = SplitMix64::new(31);
+    let margin = 0.2;
+    let (mut inside, mut outside) = (0, 0);
+    for _ in 0..20_000 {
+        let x = Vector::<2>::new(g.range(0.0, 1.0), g.range(0.0, 1.0));
+        let s = Vector::<2>::new(g.range(-0.7, 0.7), g.range(-0.7, 0.7)) * margin;
+        let y = d.wrap(x - s);
+        if d.interior(&x, margin) {
+            inside += 1;
+            assert!(x[0] > margin && x[0] < 1.0 - margin, "{x:?}");
+            let r = x - y;
+            assert_eq!(d.min_image(r), r, "x {x:?}, y {y:?}");
+        } else {
+            outside += 1;
+            assert!(x[0] <= margin || x[0] >= 1.0 - margin, "{x:?}");
+        }
+    }
+    assert!(
+        inside > 10_000 && outside > 5_000,
+        "{inside} inside, {outside} outside"
+    );
+    // Nothing is interior when no point is farther than the margin from both faces.
+    assert!(!d.interior(&Vector::<2>::new(0.5, 0.5), 0.5));
+    assert!(unit_box::<2>().interior(&Vector::<2>::new(0.0, 0.0), 0.5));
 }
