@@ -18,8 +18,9 @@
 //! Every candidate is within `R + bound` of its particle between builds (`bound` the
 //! displacement bound above), so a particle farther than that from every periodic face
 //! ([`Domain::interior`]) takes `r_ij` as the plain difference: bit for bit the minimum image,
-//! without its per-candidate tests (14 % of the neighbour pass of the periodic cylinder wake,
-//! D/Δx = 10).
+//! without its per-candidate tests. Measured: the refinement of the periodic cylinder wake
+//! (D/Δx = 10) 3.3 → 2.1 s of a 13.5 s run, and the neighbour pass of the open dam break of
+//! `esph bench` (where every particle is interior) 231 → 168 µs a step.
 
 use super::{
     CHUNK, CellGrid, Csr, Domain, Neighbour, NeighbourError, NeighbourLists, Prune, Roles, accept,
