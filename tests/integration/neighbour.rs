@@ -401,7 +401,8 @@ fn interior_points_see_their_neighbours_unwrapped() {
         inside > 10_000 && outside > 5_000,
         "{inside} inside, {outside} outside"
     );
-    // Nothing is interior when no point is farther than the margin from both faces.
+    // Nothing is interior when no point is farther than the margin from both periodic faces,
+    // and everything is in a box with no periodic direction.
     assert!(!d.interior(&Vector::<2>::new(0.5, 0.5), 0.5));
     assert!(unit_box::<2>().interior(&Vector::<2>::new(0.0, 0.0), 0.5));
 }
