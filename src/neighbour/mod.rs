@@ -327,6 +327,67 @@ impl fmt::Display for NeighbourError {
 
 impl std::error::Error for NeighbourError {}
 
+/// The shell outside which [`accept`] needs no shape: a pair closer than the smallest short
+/// semi-axis `b_min·h` of all shapes is kept, one at or beyond the search reach
+/// `need = max(1, a_max)·h` is dropped, whatever the two shapes and the [`Prune`] rule.
+///
+/// Inside `b_min·h` the pair lies inside the short-axis ball of every shape, so `q_i < h`
+/// (`q² = rᵀMr ≤ |r|²/b_i²`) and the ball test `|r| < max(a_i, a_j)·h` holds (`b ≤ a`); the
+/// core is shrunk by 1e-9 (relative) so that the rounding of `q²` (a few ulp, ≤ 1e-14 for
+/// `a/b ≤ 10`) cannot turn it. At or beyond `need` the ball test fails exactly: `max(a_i,
+/// a_j)·h ≤ need` in floating point too (rounding is monotone). So the refinement decides by
+/// `|r|²` alone outside the shell ([`ShellBounds::decided`]) and calls [`accept`] only
+/// within it: bit for bit the same lists. It pays where the shell is thin (eSPH's literal
+/// stretch, `a − 1 ≈ 1e-5`, where almost no candidate lies in it and the branch is
+/// predictable), so [`ShellBounds::thin`] returns it only when `need/(b_min·h) ≤`
+/// [`ShellBounds::MAX_RATIO`] and some shape is not round (round shapes' [`accept`] is the
+/// ball test already).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct ShellBounds {
+    /// The middle of the shell in `|r|²`: between `(b_min·h)²·(1 − 1e-9)` (below it, kept)
+    /// and `need²` (at or above it, dropped).
+    mid2: f64,
+    /// Half the shell's width in `|r|²`, widened by 0.1 % so that the rounding of
+    /// `|r|² − mid2` (an ulp of `|r|²`, where the width is at least 1e-9 of it) cannot put a
+    /// pair of the shell outside it.
+    half2: f64,
+}
+
+impl ShellBounds {
+    /// The widest shell, as the ratio of its radii, for which the bounds are used: a shell
+    /// holding a few per cent of the candidates keeps the branch into [`accept`] predictable.
+    pub(crate) const MAX_RATIO: f64 = 1.05;
+
+    /// The bounds for `shapes` at `h` with the search reach `need`, when the shell is thin
+    /// and some shape not round; `None` otherwise.
+    pub(crate) fn thin<const D: usize, S: crate::smoothing::KernelShape<D>>(
+        shapes: &[S],
+        h: f64,
+        need: f64,
+    ) -> Option<Self> {
+        let b_min = shapes.iter().map(|s| s.b()).fold(f64::INFINITY, f64::min);
+        let inner = b_min * h;
+        let round = shapes.iter().all(|s| s.a() == 1.0 && s.b() == 1.0);
+        (!round && inner > 0.0 && need <= Self::MAX_RATIO * inner).then(|| {
+            let (core2, outer2) = (inner * inner * (1.0 - 1e-9), need * need);
+            Self {
+                mid2: 0.5 * (core2 + outer2),
+                half2: 0.5 * (outer2 - core2) * 1.001,
+            }
+        })
+    }
+
+    /// Whether a pair at `r` is kept, where `|r|²` decides it (outside the shell); `None`
+    /// within the shell, where [`accept`] must look at the shapes.
+    #[inline(always)]
+    pub(crate) fn decided<const D: usize>(&self, r: &Vector<D>) -> Option<bool> {
+        // One comparison: `core | outside` as two would be compiled to two branches, the
+        // first as unpredictable as the pair's fate.
+        let r2 = r.norm_squared();
+        ((r2 - self.mid2).abs() > self.half2).then_some(r2 < self.mid2)
+    }
+}
+
 /// Whether a pair at `r` is kept, given the two shapes (shared by the grid and the oracle).
 #[inline]
 pub(crate) fn accept<const D: usize, S: crate::smoothing::KernelShape<D>>(
@@ -350,5 +411,87 @@ pub(crate) fn accept<const D: usize, S: crate::smoothing::KernelShape<D>>(
             let h2 = h * h;
             ball & ((si.q2(r) < h2) | (sj.q2(r) < h2) | (r.norm_squared() < h2))
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rng::SplitMix64;
+    use crate::smoothing::{Ellipsoid, Isotropic, KernelShape};
+
+    /// Shapes with `a = 1 + (k mod 10)/10·(a_max − 1)` (every tenth exactly round), their
+    /// axes turning by 0.7 rad from one to the next.
+    fn shapes(n: usize, a_max: f64) -> Vec<Ellipsoid<2>> {
+        (0..n)
+            .map(|k| {
+                let a = 1.0 + (k % 10) as f64 / 10.0 * (a_max - 1.0);
+                let angle = 0.7 * k as f64;
+                Ellipsoid::from_axes(a, &Vector::<2>::new(angle.cos(), angle.sin()))
+            })
+            .collect()
+    }
+
+    #[test]
+    fn shell_bounds_decide_as_accept_does_at_the_boundaries() {
+        // Pairs at the radii where a wrong bound would flip a decision: the core's edge
+        // b_min·h, the round support h, each shape's axes, and the reach, each scaled by
+        // 1 ± 1e-12 and 1 ± 1e-9; every rule, many directions and shape pairs.
+        let mut g = SplitMix64::new(3);
+        let h = 0.05;
+        for a_max in [1.0 + 1e-5, 1.02] {
+            let s = shapes(400, a_max);
+            let need = s.iter().map(|s| s.a()).fold(1.0, f64::max) * h;
+            let shell = ShellBounds::thin(&s, h, need).expect("a thin shell");
+            let b_min = s.iter().map(|s| s.b()).fold(f64::INFINITY, f64::min);
+            let (mut kept, mut dropped) = (0, 0);
+            for k in 0..4000 {
+                let (ki, kj) = (k % 400, (k * 7 + 1) % 400);
+                let (si, sj) = (&s[ki], &s[kj]);
+                // A random direction, and each shape's long and short axis (`shapes` turns
+                // them by 0.7 rad a shape), where `q` meets `|r|/a` and `|r|/b`.
+                let (ai, aj) = (0.7 * ki as f64, 0.7 * kj as f64);
+                let quarter = std::f64::consts::FRAC_PI_2;
+                let random = g.range(0.0, std::f64::consts::TAU);
+                for theta in [random, ai, aj, ai + quarter, aj + quarter] {
+                    let unit = Vector::<2>::new(theta.cos(), theta.sin());
+                    for radius in [b_min, si.b(), sj.b(), 1.0, si.a(), sj.a(), need / h] {
+                        for f in [1.0 - 1e-9, 1.0 - 1e-12, 1.0, 1.0 + 1e-12, 1.0 + 1e-9] {
+                            let r = unit * (radius * h * f);
+                            for prune in [Prune::Ball, Prune::Support, Prune::SupportOrRound] {
+                                let exact = accept(&r, si, sj, h, prune);
+                                let bounded = shell
+                                    .decided(&r)
+                                    .unwrap_or_else(|| accept(&r, si, sj, h, prune));
+                                assert_eq!(bounded, exact, "{r:?}");
+                                if exact {
+                                    kept += 1;
+                                } else {
+                                    dropped += 1;
+                                }
+                            }
+                        }
+                    }
+                }
+            }
+            assert!(
+                kept > 50_000 && dropped > 50_000,
+                "{kept} kept, {dropped} dropped"
+            );
+        }
+    }
+
+    #[test]
+    fn shell_bounds_only_for_thin_shells_of_shapes_not_round() {
+        let h = 0.1;
+        let need = |s: &[Ellipsoid<2>]| s.iter().map(|s| s.a()).fold(1.0, f64::max) * h;
+        let literal = shapes(100, 1.0 + 1e-5);
+        assert!(ShellBounds::thin(&literal, h, need(&literal)).is_some());
+        // a/b = a² in 2D: a = 1.1 makes the shell 21 % wide.
+        let stretched = shapes(100, 1.1);
+        assert!(ShellBounds::thin(&stretched, h, need(&stretched)).is_none());
+        let round = vec![Ellipsoid::<2>::isotropic(); 10];
+        assert!(ShellBounds::thin(&round, h, h).is_none());
+        assert!(ShellBounds::thin::<2, _>(&[Isotropic; 10], h, h).is_none());
     }
 }

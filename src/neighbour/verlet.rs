@@ -21,14 +21,21 @@
 //! without its per-candidate tests. Measured: the refinement of the periodic cylinder wake
 //! (D/Δx = 10) 3.3 → 2.1 s of a 13.5 s run, and the neighbour pass of the open dam break of
 //! `esph bench` (where every particle is interior) 231 → 168 µs a step.
+//!
+//! When every shape is nearly round (eSPH's literal stretch, `a − 1 ≈ 1e-5`) the refinement
+//! decides each candidate by `|r|²` alone outside the thin shell between the shortest and the
+//! longest semi-axis ([`ShellBounds`]), and tests the two shapes only within it: bit for bit
+//! the same lists (tested at the shell's edges and against the brute-force oracle on moving
+//! particles).
 
 use super::{
-    CHUNK, CellGrid, Csr, Domain, Neighbour, NeighbourError, NeighbourLists, Prune, Roles, accept,
-    chunks_heap_bytes,
+    CHUNK, CellGrid, Csr, Domain, Neighbour, NeighbourError, NeighbourLists, Prune, Roles,
+    ShellBounds, accept, chunks_heap_bytes,
 };
 use crate::math::Vector;
 use crate::smoothing::{Isotropic, KernelShape};
 use rayon::prelude::*;
+use std::mem::MaybeUninit;
 
 /// Neighbour search with a skin, reusing candidates across steps.
 #[derive(Clone, Debug)]
@@ -126,6 +133,9 @@ impl<const D: usize> VerletSearch<D> {
         // farther than that from the periodic faces sees every candidate unwrapped, so its
         // `r_ij` is the plain difference, bit for bit what the minimum image gives.
         let margin = 1.01 * (self.reach + bound);
+        // Nearly round shapes (eSPH's literal stretch): decided by `|r|²` outside the thin
+        // shell between the shortest and the longest semi-axis, bit for bit `accept`.
+        let shell = ShellBounds::thin(shapes, h, need);
         out.chunks
             .par_iter_mut()
             .enumerate()
@@ -140,22 +150,27 @@ impl<const D: usize> VerletSearch<D> {
                     let (xi, si) = (x[i], &shapes[i]);
                     let list = cand.of(k);
                     chunk.entries.reserve(list.len());
-                    let spare = chunk.entries.spare_capacity_mut();
-                    let mut n = 0;
-                    if domain.interior(&xi, margin) {
-                        for &j in list {
-                            let r = xi - x[j as usize];
-                            spare[n].write(Neighbour { r, j });
-                            n += accept(&r, si, &shapes[j as usize], h, prune) as usize;
+                    let spare = &mut chunk.entries.spare_capacity_mut()[..list.len()];
+                    let plain = |r| r;
+                    let image = |r| domain.min_image(r);
+                    let exact = |r: &Vector<D>, sj: &S| accept(r, si, sj, h, prune);
+                    let n = match (domain.interior(&xi, margin), shell) {
+                        (true, None) => refine(list, x, xi, shapes, plain, exact, spare),
+                        (false, None) => refine(list, x, xi, shapes, image, exact, spare),
+                        (interior, Some(shell)) => {
+                            let bounded = |r: &Vector<D>, sj: &S| {
+                                shell
+                                    .decided(r)
+                                    .unwrap_or_else(|| accept(r, si, sj, h, prune))
+                            };
+                            if interior {
+                                refine(list, x, xi, shapes, plain, bounded, spare)
+                            } else {
+                                refine(list, x, xi, shapes, image, bounded, spare)
+                            }
                         }
-                    } else {
-                        for &j in list {
-                            let r = domain.min_image(xi - x[j as usize]);
-                            spare[n].write(Neighbour { r, j });
-                            n += accept(&r, si, &shapes[j as usize], h, prune) as usize;
-                        }
-                    }
-                    // SAFETY: slots `0..n` of the spare capacity were written above
+                    };
+                    // SAFETY: `refine` wrote slots `0..n` of the spare capacity
                     // (`n ≤ list.len() ≤ spare.len()` after the `reserve`).
                     unsafe { chunk.entries.set_len(chunk.entries.len() + n) };
                     chunk.offsets.push(chunk.entries.len() as u32);
@@ -188,6 +203,29 @@ impl<const D: usize> VerletSearch<D> {
             .fold(DisplacementBox::<D>::empty(), |a, b| a.merge(b));
         (2.0 * b.max_norm).min((b.hi - b.lo).norm())
     }
+}
+
+/// Writes particle `i`'s candidates `list` as [`Neighbour`]s into `spare`, `r_ij =
+/// image(x_i − x_j)`, advancing past those `keep` accepts; returns how many were kept (the
+/// kept ones first, in candidate order). Written branch-free: every candidate is written, and
+/// the next one overwrites it if it was not kept.
+#[inline(always)]
+fn refine<const D: usize, S: KernelShape<D>>(
+    list: &[u32],
+    x: &[Vector<D>],
+    xi: Vector<D>,
+    shapes: &[S],
+    image: impl Fn(Vector<D>) -> Vector<D>,
+    keep: impl Fn(&Vector<D>, &S) -> bool,
+    spare: &mut [MaybeUninit<Neighbour<D>>],
+) -> usize {
+    let mut n = 0;
+    for &j in list {
+        let r = image(xi - x[j as usize]);
+        spare[n].write(Neighbour { r, j });
+        n += keep(&r, &shapes[j as usize]) as usize;
+    }
+    n
 }
 
 /// The bounding box and the largest norm of a set of displacements.

@@ -1,7 +1,8 @@
 //! The cell grid against the brute-force oracle: periodic and not, isotropic and ellipsoidal,
 //! pruned and not, with restricted roles, and the degenerate cases; plus bit-identical lists
 //! for 1 and 2 threads, the Verlet lists against a fresh search while particles move, and the
-//! interior test that lets the refinement skip the minimum image.
+//! interior test that lets the refinement skip the minimum image, and nearly round shapes
+//! through the refinement's thin-shell bounds.
 
 use esph::math::Vector;
 use esph::neighbour::{
@@ -58,6 +59,30 @@ fn check<const D: usize, S: KernelShape<D>>(
 
 fn unit_box<const D: usize>() -> Domain<D> {
     Domain::new(Vector::<D>::zeros(), Vector::<D>::repeat(1.0))
+}
+
+/// The lists, each sorted by `j`, must equal the oracle's exactly.
+fn assert_equal_to_oracle<const D: usize>(
+    lists: &NeighbourLists<D>,
+    oracle: &[Vec<Neighbour<D>>],
+    context: &str,
+) {
+    for (i, expected) in oracle.iter().enumerate() {
+        let mut got = lists.of(i).to_vec();
+        got.sort_by_key(|n| n.j);
+        assert_eq!(&got, expected, "{context}, particle {i}");
+    }
+}
+
+/// Moves every point by up to ±1e-3 per direction (0.02 h at h = 0.05), wrapped if the
+/// box is periodic.
+fn jitter(x: &mut [Vector<2>], g: &mut SplitMix64, d: &Domain<2>, periodic: bool) {
+    for p in x {
+        *p += Vector::<2>::new(g.range(-1e-3, 1e-3), g.range(-1e-3, 1e-3));
+        if periodic {
+            *p = d.wrap(*p);
+        }
+    }
 }
 
 #[test]
@@ -305,18 +330,9 @@ fn verlet_lists_equal_a_fresh_search_while_particles_move() {
                 .update(&x, &s, h, roles, Prune::Support, &mut lists)
                 .unwrap();
             let oracle = brute_force(&d, &x, &s, h, roles, Prune::Support);
-            for (i, expected) in oracle.iter().enumerate() {
-                let mut got = lists.of(i).to_vec();
-                got.sort_by_key(|n| n.j);
-                assert_eq!(&got, expected, "step {step}, particle {i}");
-            }
-            // Moves of up to 0.02 h per step (a rebuild every few steps), wrapped if periodic.
-            for p in &mut x {
-                *p += Vector::<2>::new(g.range(-1e-3, 1e-3), g.range(-1e-3, 1e-3));
-                if periodic[0] {
-                    *p = d.wrap(*p);
-                }
-            }
+            assert_equal_to_oracle(&lists, &oracle, &format!("step {step}"));
+            // Moves of up to 0.02 h per step (a rebuild every few steps).
+            jitter(&mut x, &mut g, &d, periodic[0]);
         }
         assert!(
             search.rebuilds() > 1 && search.rebuilds() < steps,
@@ -353,11 +369,7 @@ fn a_drifting_stream_keeps_its_verlet_candidates_and_equals_a_fresh_search() {
             .update(&x, &shapes, h, roles, Prune::Support, &mut lists)
             .unwrap();
         let oracle = brute_force(&d, &x, &shapes, h, roles, Prune::Support);
-        for (i, expected) in oracle.iter().enumerate() {
-            let mut got = lists.of(i).to_vec();
-            got.sort_by_key(|n| n.j);
-            assert_eq!(&got, expected, "step {step}, particle {i}");
-        }
+        assert_equal_to_oracle(&lists, &oracle, &format!("step {step}"));
         for p in &mut x[..n_fluid] {
             let jitter = Vector::<2>::new(g.range(-5e-3, 5e-3), g.range(-5e-3, 5e-3));
             *p = d.wrap(*p + (Vector::<2>::new(0.1, 0.05) + jitter) * h);
@@ -371,6 +383,40 @@ fn a_drifting_stream_keeps_its_verlet_candidates_and_equals_a_fresh_search() {
         "{} rebuilds in {steps} steps of a drifting stream",
         search.rebuilds()
     );
+}
+
+#[test]
+fn nearly_round_moving_shapes_equal_a_fresh_search() {
+    // eSPH's literal stretch (a − 1 ≈ 1e-5) and a mild one (a < 1.02: the shell between
+    // the shortest and the longest semi-axis 4 % wide) take the refinement's thin-shell
+    // bounds, which decide by |r|² outside the shell; the lists must still equal the
+    // brute-force oracle for every rule, periodic and not, while the particles move.
+    use esph::neighbour::VerletSearch;
+    for (a_max, periodic) in [
+        (1.0 + 1e-5, [true, true]),
+        (1.02, [false, false]),
+        (1.02, [true, false]),
+    ] {
+        let d = unit_box::<2>().with_periodic(periodic);
+        let mut x = cloud(800, &d, 41);
+        let mut g = SplitMix64::new(42);
+        let h = 0.05;
+        let mut search = VerletSearch::new(d, 0.2);
+        let mut lists = NeighbourLists::default();
+        let roles = Roles {
+            n_sources: 750,
+            n_full: 700,
+        };
+        for step in 0..20 {
+            let s = ellipsoids::<2>(800, a_max, 300 + step);
+            for prune in [Prune::Ball, Prune::Support, Prune::SupportOrRound] {
+                search.update(&x, &s, h, roles, prune, &mut lists).unwrap();
+                let oracle = brute_force(&d, &x, &s, h, roles, prune);
+                assert_equal_to_oracle(&lists, &oracle, &format!("a_max {a_max}, step {step}"));
+            }
+            jitter(&mut x, &mut g, &d, periodic[0]);
+        }
+    }
 }
 
 #[test]
