@@ -339,9 +339,9 @@ impl std::error::Error for NeighbourError {}
 /// `|r|²` alone outside the shell ([`ShellBounds::decided`]) and calls [`accept`] only
 /// within it: bit for bit the same lists. It pays where the shell is thin (eSPH's literal
 /// stretch, `a − 1 ≈ 1e-5`, where almost no candidate lies in it and the branch is
-/// predictable), so [`ShellBounds::thin`] returns it only when `need/(b_min·h) ≤`
-/// [`ShellBounds::MAX_RATIO`] and some shape is not round (round shapes' [`accept`] is the
-/// ball test already).
+/// predictable), so [`ShellBounds::thin`] returns it only when `1 < need/(b_min·h) ≤`
+/// [`ShellBounds::MAX_RATIO`] (round shapes give `need = b_min·h = h`, and their [`accept`]
+/// is the ball test already).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub(crate) struct ShellBounds {
     /// The middle of the shell in `|r|²`: between `(b_min·h)²·(1 − 1e-9)` (below it, kept)
@@ -358,17 +358,11 @@ impl ShellBounds {
     /// holding a few per cent of the candidates keeps the branch into [`accept`] predictable.
     pub(crate) const MAX_RATIO: f64 = 1.05;
 
-    /// The bounds for `shapes` at `h` with the search reach `need`, when the shell is thin
-    /// and some shape not round; `None` otherwise.
-    pub(crate) fn thin<const D: usize, S: crate::smoothing::KernelShape<D>>(
-        shapes: &[S],
-        h: f64,
-        need: f64,
-    ) -> Option<Self> {
-        let b_min = shapes.iter().map(|s| s.b()).fold(f64::INFINITY, f64::min);
-        let inner = b_min * h;
-        let round = shapes.iter().all(|s| s.a() == 1.0 && s.b() == 1.0);
-        (!round && inner > 0.0 && need <= Self::MAX_RATIO * inner).then(|| {
+    /// The bounds between the smallest short semi-axis `inner = b_min·h` and the search
+    /// reach `need`, when that shell is neither empty nor wider than [`Self::MAX_RATIO`];
+    /// `None` otherwise.
+    pub(crate) fn thin(inner: f64, need: f64) -> Option<Self> {
+        (inner > 0.0 && need > inner && need <= Self::MAX_RATIO * inner).then(|| {
             let (core2, outer2) = (inner * inner * (1.0 - 1e-9), need * need);
             Self {
                 mid2: 0.5 * (core2 + outer2),
@@ -432,6 +426,16 @@ mod tests {
             .collect()
     }
 
+    /// The search reach `max(1, a_max)·h`, as `VerletSearch::update` takes it.
+    fn reach<S: KernelShape<2>>(s: &[S], h: f64) -> f64 {
+        s.iter().map(|s| s.a()).fold(1.0, f64::max) * h
+    }
+
+    /// The smallest short semi-axis factor.
+    fn short<S: KernelShape<2>>(s: &[S]) -> f64 {
+        s.iter().map(|s| s.b()).fold(f64::INFINITY, f64::min)
+    }
+
     #[test]
     fn shell_bounds_decide_as_accept_does_at_the_boundaries() {
         // Pairs at the radii where a wrong bound would flip a decision: the core's edge
@@ -441,9 +445,8 @@ mod tests {
         let h = 0.05;
         for a_max in [1.0 + 1e-5, 1.02] {
             let s = shapes(400, a_max);
-            let need = s.iter().map(|s| s.a()).fold(1.0, f64::max) * h;
-            let shell = ShellBounds::thin(&s, h, need).expect("a thin shell");
-            let b_min = s.iter().map(|s| s.b()).fold(f64::INFINITY, f64::min);
+            let (need, b_min) = (reach(&s, h), short(&s));
+            let shell = ShellBounds::thin(b_min * h, need).expect("a thin shell");
             let (mut kept, mut dropped) = (0, 0);
             for k in 0..4000 {
                 let (ki, kj) = (k % 400, (k * 7 + 1) % 400);
@@ -484,14 +487,13 @@ mod tests {
     #[test]
     fn shell_bounds_only_for_thin_shells_of_shapes_not_round() {
         let h = 0.1;
-        let need = |s: &[Ellipsoid<2>]| s.iter().map(|s| s.a()).fold(1.0, f64::max) * h;
-        let literal = shapes(100, 1.0 + 1e-5);
-        assert!(ShellBounds::thin(&literal, h, need(&literal)).is_some());
+        let thin = |s: &[Ellipsoid<2>]| ShellBounds::thin(short(s) * h, reach(s, h));
+        assert!(thin(&shapes(100, 1.0 + 1e-5)).is_some());
         // a/b = a² in 2D: a = 1.1 makes the shell 21 % wide.
-        let stretched = shapes(100, 1.1);
-        assert!(ShellBounds::thin(&stretched, h, need(&stretched)).is_none());
-        let round = vec![Ellipsoid::<2>::isotropic(); 10];
-        assert!(ShellBounds::thin(&round, h, h).is_none());
-        assert!(ShellBounds::thin::<2, _>(&[Isotropic; 10], h, h).is_none());
+        assert!(thin(&shapes(100, 1.1)).is_none());
+        // Round shapes: the shell is empty.
+        assert!(thin(&[Ellipsoid::<2>::isotropic(); 10]).is_none());
+        let iso = [Isotropic; 10];
+        assert!(ShellBounds::thin(short(&iso) * h, reach(&iso, h)).is_none());
     }
 }

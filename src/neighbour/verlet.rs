@@ -100,7 +100,12 @@ impl<const D: usize> VerletSearch<D> {
         prune: Prune,
         out: &mut NeighbourLists<D>,
     ) -> Result<bool, NeighbourError> {
-        let need = shapes.iter().map(|s| s.a()).fold(1.0, f64::max) * h;
+        // The reach from the largest long semi-axis, and the smallest short one for the shell
+        // below, in one pass.
+        let (a_max, b_min) = shapes.iter().fold((1.0, f64::INFINITY), |(a, b), s| {
+            (f64::max(a, s.a()), f64::min(b, s.b()))
+        });
+        let need = a_max * h;
         let domain = *self.grid.domain();
         let mut bound = if self.valid {
             self.relative_displacement_bound(&domain, x)
@@ -135,7 +140,7 @@ impl<const D: usize> VerletSearch<D> {
         let margin = 1.01 * (self.reach + bound);
         // Nearly round shapes (eSPH's literal stretch): decided by `|r|²` outside the thin
         // shell between the shortest and the longest semi-axis, bit for bit `accept`.
-        let shell = ShellBounds::thin(shapes, h, need);
+        let shell = ShellBounds::thin(b_min * h, need);
         out.chunks
             .par_iter_mut()
             .enumerate()

@@ -47,14 +47,8 @@ fn check<const D: usize, S: KernelShape<D>>(
     grid.search(x, shapes, h, roles, prune, &mut lists).unwrap();
     let oracle = brute_force(&domain, x, shapes, h, roles, prune);
     assert_eq!(lists.len(), x.len());
-    let mut pairs = 0;
-    for (i, expected) in oracle.iter().enumerate() {
-        let mut got: Vec<Neighbour<D>> = lists.of(i).to_vec();
-        got.sort_by_key(|n| n.j);
-        assert_eq!(&got, expected, "particle {i}");
-        pairs += got.len();
-    }
-    pairs
+    assert_equal_to_oracle(&lists, &oracle, "grid");
+    oracle.iter().map(Vec::len).sum()
 }
 
 fn unit_box<const D: usize>() -> Domain<D> {
