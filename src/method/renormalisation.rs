@@ -95,12 +95,12 @@ pub fn inverse<const D: usize>(t: &Tensor<D>) -> Option<Tensor<D>> {
 }
 
 /// Everything the pass reads (sources are fluid then wall particles, as in the solver).
-pub struct PassInput<'a, const D: usize, S, K> {
+pub struct PassInput<'a, const D: usize, S: SolverShape<D>, K> {
     /// Neighbour lists of the fluid particles (and beyond; only `[0, n_fluid)` is read).
     pub lists: &'a NeighbourLists<D>,
     /// The lists' pair kernels of `kernel` under `rule`, when cached (an empty cache: the
     /// pass evaluates them).
-    pub pairs: &'a PairCache<D>,
+    pub pairs: &'a PairCache<D, S>,
     /// Kernel shapes of the sources.
     pub shapes: &'a [S],
     /// `m/ρ` of the sources.

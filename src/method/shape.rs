@@ -5,6 +5,7 @@
 //! distances ([`PairGeometry`]) are computed once and shared by all the kernels it evaluates.
 
 use super::asph::AsphRun;
+use super::pair_cache::{CachedPair, IsotropicPair};
 use crate::kernel::Kernel;
 use crate::math::{Tensor, Vector};
 use crate::smoothing::{
@@ -35,6 +36,9 @@ pub trait SolverShape<const D: usize>:
     ) -> Self {
         *self
     }
+
+    /// What the pair cache keeps per entry ([`super::pair_cache`]).
+    type Cached: CachedPair<D>;
 
     /// The shape of a fluid particle with velocity `u` for step `dt` (eSPH rule).
     fn stretched(u: &Vector<D>, dt: f64, h: f64, stretch: &Stretch) -> Self;
@@ -90,6 +94,7 @@ pub trait SolverShape<const D: usize>:
 
 impl<const D: usize> SolverShape<D> for Isotropic {
     const STRETCHES: bool = false;
+    type Cached = IsotropicPair;
 
     #[inline]
     fn stretched(_u: &Vector<D>, _dt: f64, _h: f64, _stretch: &Stretch) -> Self {
@@ -120,6 +125,7 @@ impl<const D: usize> SolverShape<D> for Isotropic {
 
 impl<const D: usize> SolverShape<D> for Ellipsoid<D> {
     const STRETCHES: bool = true;
+    type Cached = PairKernel<D>;
 
     #[inline]
     fn stretched(u: &Vector<D>, dt: f64, h: f64, stretch: &Stretch) -> Self {
@@ -135,6 +141,7 @@ impl<const D: usize> SolverShape<D> for Ellipsoid<D> {
 impl<const D: usize> SolverShape<D> for SmoothingTensor<D> {
     const STRETCHES: bool = false;
     const EVOLVES: bool = true;
+    type Cached = PairKernel<D>;
 
     /// Not reached: ASPH shapes are evolved, not stretched.
     #[inline]

@@ -36,7 +36,7 @@ use super::boundary::{WallCondition, WallSums, wall_layers_needed};
 use super::density_diffusion::DensityDiffusion;
 use super::edac::EdacRun;
 use super::integrator::{StepAxis, stretched_dt};
-use super::pair_cache::{PairCache, cached_or_evaluated};
+use super::pair_cache::{CachedPair, PairCache, cached_or_evaluated};
 use super::renormalisation::{PassInput, RenormalisationPass};
 use super::shape::SolverShape;
 use super::shape_field::ShapeField;
@@ -304,7 +304,7 @@ pub struct Solver<const D: usize, S: SolverShape<D>> {
     renorm: Option<RenormalisationPass<D>>,
     /// Whether the pair kernels are cached for the passes that share them ([`PairCache`]).
     cache_pairs: bool,
-    pair_cache: PairCache<D>,
+    pair_cache: PairCache<D, S>,
     search: VerletSearch<D>,
     lists: NeighbourLists<D>,
     shapes: Vec<S>,
@@ -444,7 +444,7 @@ impl<const D: usize, S: SolverShape<D>> Solver<D, S> {
         let same_kernel =
             k_density.kind() == k_pressure.kind() && k_density.support() == k_pressure.support();
         let cache_pairs = config.cache_pair_kernels
-            && PairCache::<D>::wanted(
+            && PairCache::<D, S>::wanted(
                 same_kernel,
                 [
                     !continuity,
@@ -1804,7 +1804,7 @@ impl<const D: usize, S: SolverShape<D>, KD: Kernel<D>, KP: Kernel<D>>
         &self,
         i: usize,
         neighbours: &[crate::neighbour::Neighbour<D>],
-        cached: &[crate::smoothing::PairKernel<D>],
+        cached: &[S::Cached],
     ) -> Forces<D> {
         let (rho_i, v_i, coef_i) = (self.rho[i], self.v[i], self.coef[i]);
         let si = &self.shapes[i];
@@ -1857,7 +1857,7 @@ impl<const D: usize, S: SolverShape<D>, KD: Kernel<D>, KP: Kernel<D>>
             // The pair's transformed distances, shared by every kernel below: computed at
             // most once, and only when a kernel is not in the pair cache.
             let (pk, geom) = if CACHED {
-                (cached[e], None)
+                (cached[e].kernel(r), None)
             } else {
                 let g = S::geometry(self.rule, si, sj, r);
                 (S::pair_from(self.rule, self.k_pressure, &g), Some(g))

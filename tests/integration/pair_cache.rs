@@ -1,8 +1,8 @@
 //! The pair-kernel cache's oracle (`src/method/pair_cache.rs`): every method whose passes
 //! share one kernel runs bit for bit the same with the cache on and off
 //! (`RunConfig::cache_pair_kernels`) — δ⁺-SPH, eSPH and ASPH with its terms, the `per_term`
-//! rule, summation density, EDAC, the transport velocity and the metric Müller viscosity (the
-//! terms that still need the pair's geometry) — and the cache is really on in each (it holds
+//! rule, summation density, EDAC, the transport velocity, SPH's Müller viscosity and eSPH's
+//! metric one (the terms that still need the pair's geometry) — and the cache is really on in each (it holds
 //! heap the uncached run does not).
 
 use esph::math::Vector;
@@ -142,6 +142,7 @@ viscosity = { kind = "muller2003", nu = 0.01 }
             "eSPH transport velocity",
             method(esph, SUMMATION, transport),
         ),
+        ("SPH Müller viscosity", method(sph, muller, "")),
         ("eSPH metric Müller viscosity", method(esph, muller, "")),
     ];
     for (name, m) in cases {
