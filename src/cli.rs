@@ -114,7 +114,8 @@ pub enum Command {
         /// Lattice spacing.
         #[arg(long, default_value_t = 0.03)]
         dx: f64,
-        /// Runs per (method, threads); the fastest is reported.
+        /// Runs per (method, threads); the fastest is reported. The runs go in rounds (every
+        /// row once per round), so that a slow spell of the host falls on all rows alike.
         #[arg(long, default_value_t = 1)]
         repeat: usize,
         /// Methods to run, comma separated (the fixed scene only): sph, esph, asph,

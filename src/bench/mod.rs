@@ -402,22 +402,47 @@ pub fn write_dam_break_snapshots(
 }
 
 /// Runs the configured methods (all of [`BenchMethod::ALL`] by default) at every thread count
-/// (the fastest of `repeat` runs each), in the table's order.
+/// (the fastest of `repeat` runs each, [`fastest_in_rounds`]), in the table's order.
 pub fn run_dam_break_bench(config: &BenchConfig) -> BenchTable {
-    let mut rows = Vec::new();
-    let chosen = BenchMethod::ALL
+    let cases: Vec<(BenchMethod, usize)> = BenchMethod::ALL
         .into_iter()
-        .filter(|m| config.methods.contains(m));
-    for row in chosen {
-        for &threads in &config.threads {
-            let best = (0..config.repeat.max(1))
-                .map(|_| run_case(row, threads, config))
-                .min_by(|a, b| a.seconds.total_cmp(&b.seconds))
-                .expect("at least one run");
-            rows.push(best);
+        .filter(|m| config.methods.contains(m))
+        .flat_map(|m| config.threads.iter().map(move |&t| (m, t)))
+        .collect();
+    BenchTable {
+        rows: fastest_in_rounds(
+            &cases,
+            config.repeat,
+            |(m, t)| run_case(m, t, config),
+            |r| r.seconds,
+        ),
+    }
+}
+
+/// The fastest of `repeat` runs of each of `cases`, in their order. The runs go in rounds,
+/// each round running every case once, so that a slow spell of a shared host (10–30 %
+/// between minutes, and for minutes at a time) falls on all the cases alike rather than on
+/// the repeats of one: the ratios between rows (eSPH against SPH, 2 threads against 1) are
+/// what the tables are read for. Repeating one case back to back gave 2-thread "speedups"
+/// of 2.1–2.3 on 2 cores.
+pub fn fastest_in_rounds<C: Copy, R>(
+    cases: &[C],
+    repeat: usize,
+    mut run: impl FnMut(C) -> R,
+    seconds: impl Fn(&R) -> f64,
+) -> Vec<R> {
+    let mut best: Vec<Option<R>> = cases.iter().map(|_| None).collect();
+    for _ in 0..repeat.max(1) {
+        for (slot, &case) in best.iter_mut().zip(cases) {
+            let row = run(case);
+            if slot.as_ref().is_none_or(|b| seconds(&row) < seconds(b)) {
+                *slot = Some(row);
+            }
         }
     }
-    BenchTable { rows }
+    best.into_iter()
+        .map(|b| b.expect("at least one round"))
+        .collect()
 }
 
 impl fmt::Display for BenchTable {
@@ -482,5 +507,39 @@ impl fmt::Display for BenchTable {
             )?;
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::fastest_in_rounds;
+
+    #[test]
+    fn rounds_run_every_case_once_each_and_keep_the_fastest() {
+        // Case `c` in round `k` takes `times[k][c]` seconds; the log records the order.
+        let times = [[3.0, 5.0, 4.0], [2.0, 6.0, 4.5], [2.5, 1.0, 4.0]];
+        let mut log = Vec::new();
+        let mut round = 0;
+        let best = fastest_in_rounds(
+            &[0usize, 1, 2],
+            3,
+            |c| {
+                log.push(c);
+                let row = (c, times[round][c], round);
+                if c == 2 {
+                    round += 1;
+                }
+                row
+            },
+            |r| r.1,
+        );
+        assert_eq!(log, [0, 1, 2, 0, 1, 2, 0, 1, 2]);
+        // Case 2 ties between rounds 0 and 2: the earlier run is kept.
+        assert_eq!(best, [(0, 2.0, 1), (1, 1.0, 2), (2, 4.0, 0)]);
+        // `repeat = 0` still runs one round.
+        assert_eq!(
+            fastest_in_rounds(&[7], 0, |c| (c, 1.0), |r| r.1),
+            [(7, 1.0)]
+        );
     }
 }

@@ -22,7 +22,7 @@
 //! Entry points: [`ScalingConfig`], [`run_scaling_bench`], [`ScalingTable`] (prints as
 //! markdown).
 
-use super::{BenchConfig, BenchRow, run_case};
+use super::{BenchConfig, BenchRow, fastest_in_rounds, run_case};
 use crate::method::PassTimes;
 use crate::smoothing::Stretch;
 use std::fmt;
@@ -114,15 +114,18 @@ pub fn run_scaling_bench(config: &ScalingConfig) -> ScalingTable {
             repeat: config.repeat,
             methods: vec![super::BenchMethod::Sph, super::BenchMethod::Esph],
         };
-        for &method in &bench.methods {
-            for &threads in &config.threads {
-                let row = (0..config.repeat.max(1))
-                    .map(|_| run_case(method, threads, &bench))
-                    .min_by(|a, b| a.seconds.total_cmp(&b.seconds))
-                    .expect("at least one run");
-                rows.push(ScalingRow { size, dx, row });
-            }
-        }
+        let cases: Vec<(super::BenchMethod, usize)> = bench
+            .methods
+            .iter()
+            .flat_map(|&m| config.threads.iter().map(move |&t| (m, t)))
+            .collect();
+        let best = fastest_in_rounds(
+            &cases,
+            config.repeat,
+            |(m, t)| run_case(m, t, &bench),
+            |r| r.seconds,
+        );
+        rows.extend(best.into_iter().map(|row| ScalingRow { size, dx, row }));
     }
     ScalingTable { rows }
 }
