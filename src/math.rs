@@ -6,7 +6,7 @@
 //! use faer instead.
 //!
 //! Entry points: [`Vector`], [`Tensor`], [`unit_ball_volume`], [`unit_sphere_area`],
-//! [`determinant`], [`symmetric_eigen`].
+//! [`determinant`], [`symmetric_eigen`], [`powi`].
 
 use std::f64::consts::PI;
 
@@ -15,6 +15,33 @@ pub type Vector<const D: usize> = nalgebra::SVector<f64, D>;
 
 /// A `D × D` tensor (kernel metric, velocity gradient, moment matrix).
 pub type Tensor<const D: usize> = nalgebra::SMatrix<f64, D, D>;
+
+/// `xⁿ` by repeated squaring, inlined: bit for bit what `f64::powi` returns at run time.
+///
+/// With an exponent known only at run time (Tait's γ, the shifting's and the tensile
+/// control's `n`), `f64::powi` is a call to compiler-builtins' `__powidf2`, which squares `x`
+/// once per bit of `|n|` and multiplies the squares of the set bits into the result, lowest
+/// first (then `1/r` for `n < 0`). The call cost more than its few multiplications: every
+/// floating-point register is caller-saved, so a loop that calls it per pair spills and
+/// reloads its sums around each call. This is the same sequence of operations in the
+/// caller's loop. Measured on `esph bench`'s δ⁺-SPH row (alternating runs): the
+/// renormalisation pass, which takes `(w/W(Δx))ⁿ` per pair for the shifting, 27–32 % faster
+/// against the untouched passes, with bit for bit the same results.
+#[inline(always)]
+pub fn powi(x: f64, n: i32) -> f64 {
+    let mut e = n.unsigned_abs();
+    let mut a = x;
+    let mut r = if e & 1 == 1 { a } else { 1.0 };
+    e >>= 1;
+    while e != 0 {
+        a *= a;
+        if e & 1 == 1 {
+            r *= a;
+        }
+        e >>= 1;
+    }
+    if n < 0 { 1.0 / r } else { r }
+}
 
 /// Volume of the unit ball in `d` dimensions: 2, π, 4π/3 for d = 1, 2, 3.
 ///
@@ -103,6 +130,54 @@ pub fn symmetric_eigen<const D: usize>(t: &Tensor<D>) -> (Vector<D>, Tensor<D>) 
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn powi_is_bit_for_bit_the_run_time_powi() {
+        use std::hint::black_box;
+        let xs = [
+            0.0,
+            -0.0,
+            1.0,
+            -1.0,
+            0.5,
+            0.1,
+            0.7362,
+            1.0001,
+            0.999,
+            1.3,
+            -2.7,
+            3.1e-3,
+            7.9e5,
+            1e-200,
+            1e200,
+            f64::MIN_POSITIVE,
+            f64::INFINITY,
+            f64::NAN,
+        ];
+        for &x in &xs {
+            for n in -12..=12 {
+                let expected = black_box(x).powi(black_box(n));
+                let got = super::powi(x, n);
+                assert_eq!(
+                    got.to_bits(),
+                    expected.to_bits(),
+                    "{x}^{n}: {got} against {expected}"
+                );
+            }
+            for n in [i32::MAX, i32::MIN, 31, 64, 127] {
+                let expected = black_box(x).powi(black_box(n));
+                assert_eq!(super::powi(x, n).to_bits(), expected.to_bits(), "{x}^{n}");
+            }
+        }
+        // Values whose powers round: a few thousand of them, every exponent the solver uses.
+        for k in 0..4000 {
+            let x = 0.2 + 1.6 * (k as f64 * 0.618_033_988_749_895).fract();
+            for n in [2, 3, 4, 6, 7, 8] {
+                let expected = black_box(x).powi(black_box(n));
+                assert_eq!(super::powi(x, n).to_bits(), expected.to_bits(), "{x}^{n}");
+            }
+        }
+    }
+
     use super::*;
 
     #[test]

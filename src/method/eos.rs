@@ -10,6 +10,7 @@
 //! free surface under summation density) are kept or clamped to zero ([`Eos`] field
 //! `clamp_negative`). Entry points: [`Eos`], [`EquationOfState`].
 
+use crate::math::powi;
 use serde::{Deserialize, Serialize};
 
 /// How the sound speed is chosen.
@@ -121,7 +122,7 @@ impl EquationOfState {
         let p = if self.gamma == 1 {
             self.c0 * self.c0 * (rho - self.rho0)
         } else {
-            self.b * ((rho / self.rho0).powi(self.gamma) - 1.0)
+            self.b * (powi(rho / self.rho0, self.gamma) - 1.0)
         };
         if self.clamp_negative { p.max(0.0) } else { p }
     }

@@ -32,7 +32,7 @@ use super::shape::SolverShape;
 use super::shifting::{Shifting, SurfaceZone};
 use super::surface_detector::{LambdaClass, in_scan_region};
 use crate::kernel::Kernel;
-use crate::math::{Tensor, Vector, determinant};
+use crate::math::{Tensor, Vector, determinant, powi};
 use crate::neighbour::{CHUNK, NeighbourLists};
 use crate::smoothing::PairRule;
 use rayon::prelude::*;
@@ -219,7 +219,7 @@ impl<const D: usize> RenormalisationPass<D> {
                         if let Some(s) = &shifting {
                             let (r, n) = s.tensile();
                             grad_sum += g * vj;
-                            shift_sum += g * (vj * (1.0 + r * (pk.w / w_dx).powi(n)));
+                            shift_sum += g * (vj * (1.0 + r * powi(pk.w / w_dx, n)));
                         }
                     }
                     let lambda = min_eigenvalue(&b);

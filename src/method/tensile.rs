@@ -45,6 +45,7 @@
 //!
 //! Entry points: [`TensileControl`] (the spec), [`TensileRun`] (the run-time form).
 
+use crate::math::powi;
 use serde::{Deserialize, Serialize};
 
 fn epsilon() -> f64 {
@@ -164,7 +165,7 @@ impl TensileRun {
     #[inline]
     pub fn pair_factor(&self, r_i: f64, r_j: f64, w: f64) -> f64 {
         match *self {
-            TensileRun::Monaghan2000 { n, inv_w_dx, .. } => (r_i + r_j) * (w * inv_w_dx).powi(n),
+            TensileRun::Monaghan2000 { n, inv_w_dx, .. } => (r_i + r_j) * powi(w * inv_w_dx, n),
             _ => 0.0,
         }
     }
