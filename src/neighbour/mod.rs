@@ -383,7 +383,10 @@ impl ShellBounds {
 }
 
 /// Whether a pair at `r` is kept, given the two shapes (shared by the grid and the oracle).
-#[inline]
+/// Always inlined: with a plain `#[inline]` the compiler kept ASPH's instantiation out of
+/// line, a call per candidate of the refinement (its neighbour pass 11 % slower on the
+/// bench, measured against the force pass in alternating runs).
+#[inline(always)]
 pub(crate) fn accept<const D: usize, S: crate::smoothing::KernelShape<D>>(
     r: &Vector<D>,
     si: &S,
