@@ -16,8 +16,8 @@
 //! order), so that pass does not read the lists and the cache again.
 //!
 //! An entry is what its shape's readers need ([`SolverShape::Cached`]): the whole
-//! [`PairKernel`] for eSPH and ASPH, whose two gradients differ in direction, and for SPH
-//! only `w` and the gradient's factor `s = W'(|r|)/|r|` ([`IsotropicPair`], 16 bytes
+//! [`PairKernel`] for eSPH and ASPH, whose gradients follow the shapes' metrics (two of them
+//! under `per_term`), and for SPH only `w` and the gradient's factor `s = W'(|r|)/|r|` ([`IsotropicPair`], 16 bytes
 //! instead of 40 in 2D), from which a reader rebuilds `∇W = r s` exactly as the evaluation
 //! forms it. The fill and the force pass of a large SPH scene stream tens of megabytes of
 //! entries a step, so the smaller entry is less memory traffic on both sides. Measured (the
