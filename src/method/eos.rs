@@ -128,12 +128,23 @@ impl EquationOfState {
     }
 
     /// Density from pressure (the inverse, used for wall particles by Adami et al. 2012).
+    ///
+    /// Tait's root `x^{1/γ}` is `pow`, a libm call. At `x = 1` (`p = 0`: a wall particle with
+    /// no fluid neighbour, or one whose tension the clamp removed) it is skipped: `pow(1, y)`
+    /// is exactly 1 (C99 Annex F.9.4.4), so the result is bit for bit the same. Measured on
+    /// `esph bench`'s SPH row (Tait, 1 288 wall particles, most far from the water): the walls
+    /// pass 45 % faster (its ratio to the density pass 0.34 → 0.18, alternating runs).
     #[inline]
     pub fn density(&self, p: f64) -> f64 {
         if self.gamma == 1 {
             self.rho0 + p / (self.c0 * self.c0)
         } else {
-            self.rho0 * (p / self.b + 1.0).max(0.0).powf(1.0 / self.gamma as f64)
+            let x = (p / self.b + 1.0).max(0.0);
+            if x == 1.0 {
+                self.rho0
+            } else {
+                self.rho0 * x.powf(1.0 / self.gamma as f64)
+            }
         }
     }
 
@@ -176,6 +187,29 @@ mod tests {
             let slope = (e.pressure(1000.0 + d) - e.pressure(1000.0 - d)) / (2.0 * d);
             assert!((slope / 400.0 - 1.0).abs() < 1e-6, "{slope}");
         }
+    }
+
+    #[test]
+    fn tait_density_is_bit_for_bit_the_root_at_every_pressure() {
+        let e = Eos::default().build(1000.0);
+        assert_ne!(e.gamma, 1);
+        let root = |p: f64| e.rho0 * (p / e.b + 1.0).max(0.0).powf(1.0 / e.gamma as f64);
+        let mut ps = vec![
+            0.0,
+            -0.0,
+            1e-300,
+            -1e-300,
+            1e-12,
+            -1e-12,
+            -e.b,
+            -2.0 * e.b,
+            1e9,
+        ];
+        ps.extend((0..2000).map(|k| (k as f64 - 1000.0) * 0.37 * e.b / 1000.0));
+        for p in ps {
+            assert_eq!(e.density(p).to_bits(), root(p).to_bits(), "p = {p}");
+        }
+        assert_eq!(e.density(0.0), e.rho0);
     }
 
     #[test]
