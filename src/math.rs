@@ -130,6 +130,8 @@ pub fn symmetric_eigen<const D: usize>(t: &Tensor<D>) -> (Vector<D>, Tensor<D>) 
 
 #[cfg(test)]
 mod tests {
+    use super::*;
+
     #[test]
     fn powi_is_bit_for_bit_the_run_time_powi() {
         use std::hint::black_box;
@@ -156,7 +158,7 @@ mod tests {
         for &x in &xs {
             for n in -12..=12 {
                 let expected = black_box(x).powi(black_box(n));
-                let got = super::powi(x, n);
+                let got = powi(x, n);
                 assert_eq!(
                     got.to_bits(),
                     expected.to_bits(),
@@ -165,7 +167,7 @@ mod tests {
             }
             for n in [i32::MAX, i32::MIN, 31, 64, 127] {
                 let expected = black_box(x).powi(black_box(n));
-                assert_eq!(super::powi(x, n).to_bits(), expected.to_bits(), "{x}^{n}");
+                assert_eq!(powi(x, n).to_bits(), expected.to_bits(), "{x}^{n}");
             }
         }
         // Values whose powers round: a few thousand of them, every exponent the solver uses.
@@ -173,12 +175,10 @@ mod tests {
             let x = 0.2 + 1.6 * (k as f64 * 0.618_033_988_749_895).fract();
             for n in [2, 3, 4, 6, 7, 8] {
                 let expected = black_box(x).powi(black_box(n));
-                assert_eq!(super::powi(x, n).to_bits(), expected.to_bits(), "{x}^{n}");
+                assert_eq!(powi(x, n).to_bits(), expected.to_bits(), "{x}^{n}");
             }
         }
     }
-
-    use super::*;
 
     #[test]
     fn symmetric_eigen_reconstructs_the_tensor() {

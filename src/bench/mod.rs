@@ -404,11 +404,10 @@ pub fn write_dam_break_snapshots(
 /// Runs the configured methods (all of [`BenchMethod::ALL`] by default) at every thread count
 /// (the fastest of `repeat` runs each, [`fastest_in_rounds`]), in the table's order.
 pub fn run_dam_break_bench(config: &BenchConfig) -> BenchTable {
-    let cases: Vec<(BenchMethod, usize)> = BenchMethod::ALL
+    let chosen = BenchMethod::ALL
         .into_iter()
-        .filter(|m| config.methods.contains(m))
-        .flat_map(|m| config.threads.iter().map(move |&t| (m, t)))
-        .collect();
+        .filter(|m| config.methods.contains(m));
+    let cases = at_every_thread_count(chosen, &config.threads);
     BenchTable {
         rows: fastest_in_rounds(
             &cases,
@@ -417,6 +416,17 @@ pub fn run_dam_break_bench(config: &BenchConfig) -> BenchTable {
             |r| r.seconds,
         ),
     }
+}
+
+/// Every (method, thread count) pair, methods outermost: the tables' row order.
+pub fn at_every_thread_count(
+    methods: impl IntoIterator<Item = BenchMethod>,
+    threads: &[usize],
+) -> Vec<(BenchMethod, usize)> {
+    methods
+        .into_iter()
+        .flat_map(|m| threads.iter().map(move |&t| (m, t)))
+        .collect()
 }
 
 /// The fastest of `repeat` runs of each of `cases`, in their order. The runs go in rounds,

@@ -22,7 +22,7 @@
 //! Entry points: [`ScalingConfig`], [`run_scaling_bench`], [`ScalingTable`] (prints as
 //! markdown).
 
-use super::{BenchConfig, BenchRow, fastest_in_rounds, run_case};
+use super::{BenchConfig, BenchRow, at_every_thread_count, fastest_in_rounds, run_case};
 use crate::method::PassTimes;
 use crate::smoothing::Stretch;
 use std::fmt;
@@ -114,11 +114,7 @@ pub fn run_scaling_bench(config: &ScalingConfig) -> ScalingTable {
             repeat: config.repeat,
             methods: vec![super::BenchMethod::Sph, super::BenchMethod::Esph],
         };
-        let cases: Vec<(super::BenchMethod, usize)> = bench
-            .methods
-            .iter()
-            .flat_map(|&m| config.threads.iter().map(move |&t| (m, t)))
-            .collect();
+        let cases = at_every_thread_count(bench.methods.iter().copied(), &config.threads);
         let best = fastest_in_rounds(
             &cases,
             config.repeat,

@@ -17,9 +17,9 @@
 //!
 //! An entry is what its shape's readers need ([`SolverShape::Cached`]): the whole
 //! [`PairKernel`] for eSPH and ASPH, whose gradients follow the shapes' metrics (two of them
-//! under `per_term`), and for SPH only `w` and the gradient's factor `s = W'(|r|)/|r|` ([`IsotropicPair`], 16 bytes
-//! instead of 40 in 2D), from which a reader rebuilds `∇W = r s` exactly as the evaluation
-//! forms it. The fill and the force pass of a large SPH scene stream tens of megabytes of
+//! under `per_term`), and for SPH only `w` and the gradient's factor `s = W'(|r|)/|r|`
+//! ([`IsotropicPair`], 16 bytes instead of 40 in 2D), from which a reader rebuilds
+//! `∇W = r s` exactly as the evaluation forms it. The fill and the force pass of a large SPH scene stream tens of megabytes of
 //! entries a step, so the smaller entry is less memory traffic on both sides. Measured (the
 //! cylinder wake's SPH case at D/Δx = 16, 39 k fluid particles, alternating runs): the fill
 //! 14 % and the force pass 8 % faster, bit for bit the same results. Keeping `|r|` as well
@@ -38,7 +38,7 @@ use super::shape::SolverShape;
 use crate::kernel::Kernel;
 use crate::math::Vector;
 use crate::neighbour::{CHUNK, NeighbourLists};
-use crate::smoothing::{PairKernel, PairRule};
+use crate::smoothing::{PairGeometry, PairKernel, PairRule};
 use rayon::prelude::*;
 
 /// One entry of the cache: what the readers need of a pair's [`PairKernel`], kept in the
@@ -102,8 +102,7 @@ impl IsotropicPair {
     /// The entry of `kernel` at separation `r`.
     #[inline(always)]
     pub fn new<const D: usize, K: Kernel<D>>(kernel: &K, r: &Vector<D>) -> Self {
-        // The distance as `PairGeometry::isotropic` takes it.
-        let q = r.norm_squared().sqrt();
+        let q = PairGeometry::isotropic_distance(r);
         Self {
             w: kernel.value(q),
             s: kernel.derivative_over_r(q),

@@ -192,7 +192,14 @@ impl<const D: usize> PairGeometry<D> {
     /// reduces to it).
     #[inline(always)]
     pub fn isotropic(r: &Vector<D>) -> Self {
-        Self::one_metric(PairRule::Own, r.norm_squared().sqrt(), *r, 1.0)
+        Self::one_metric(PairRule::Own, Self::isotropic_distance(r), *r, 1.0)
+    }
+
+    /// The isotropic pair's `q = |r|`, as [`Self::isotropic`] computes it (the pair cache's
+    /// isotropic entry takes the same, bit for bit).
+    #[inline(always)]
+    pub fn isotropic_distance(r: &Vector<D>) -> f64 {
+        r.norm_squared().sqrt()
     }
 
     /// A geometry whose two sides share one metric (`own`, `pair_tensor`, isotropic).
